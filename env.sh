@@ -1,0 +1,31 @@
+# Source this file (bash) to get ROS 2 Jazzy, the built workspace and `ros2` in your shell:
+#     source env.sh
+# It runs the idempotent set-up first (a no-op when nothing changed).
+_gnc_root="$(cd "$(dirname "${BASH_SOURCE[0]}")" && pwd)"
+if [ -f /opt/ros/jazzy/setup.bash ]; then
+    # shellcheck disable=SC1091
+    source /opt/ros/jazzy/setup.bash
+fi
+if python3 "$_gnc_root/tools/bootstrap.py"; then
+    if [ ! -f /opt/ros/jazzy/setup.bash ]; then
+        # shellcheck disable=SC1091
+        VIRTUAL_ENV_DISABLE_PROMPT=1 source "$_gnc_root/.venv/bin/activate"
+        case ":${AMENT_PREFIX_PATH:-}:" in *":$VIRTUAL_ENV:"*) ;;
+            *) export AMENT_PREFIX_PATH="${AMENT_PREFIX_PATH:+$AMENT_PREFIX_PATH:}$VIRTUAL_ENV" ;; esac
+        case ":${CMAKE_PREFIX_PATH:-}:" in *":$VIRTUAL_ENV:"*) ;;
+            *) export CMAKE_PREFIX_PATH="${CMAKE_PREFIX_PATH:+$CMAKE_PREFIX_PATH:}$VIRTUAL_ENV" ;; esac
+    fi
+    # shellcheck disable=SC1091
+    source "$_gnc_root/ros2_ws/install/setup.bash"
+    # The workspace's `ros2` subset only where no real ros2cli is installed: never shadow it.
+    _gnc_ros2_shim="$_gnc_root/ros2_ws/install/gnc_ros2cli/lib/gnc_ros2cli"
+    _gnc_found_ros2="$(command -v ros2 || true)"
+    if [ -z "$_gnc_found_ros2" ] && [ -x "$_gnc_ros2_shim/ros2" ]; then
+        export PATH="$_gnc_ros2_shim:$PATH"
+    fi
+    export GNC_ROOT="$_gnc_root"
+    unset _gnc_ros2_shim _gnc_found_ros2
+else
+    echo "env.sh: set-up failed (see above)" >&2
+fi
+unset _gnc_root

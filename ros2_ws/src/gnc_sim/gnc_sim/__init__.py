@@ -1,0 +1,1 @@
+"""Sim clock, lockstep protocol, orchestrator and demo graph of the GNC simulation."""

@@ -1,0 +1,145 @@
+"""Generic conversions of rosidl-generated messages: to plain data, YAML text and flat CSV rows.
+
+Works on any message class through the rosidl introspection every generated Python class
+carries (``get_fields_and_field_types``), so the recorder and ``ros2 topic echo`` need no
+per-type code. No rclpy import: a message instance is all it needs.
+"""
+
+from __future__ import annotations
+
+import importlib
+import math
+from typing import Any, Iterator
+
+import numpy as np
+
+
+def is_message(value: Any) -> bool:
+    """True for an instance of a rosidl-generated message class."""
+    return hasattr(type(value), 'get_fields_and_field_types')
+
+
+def message_fields(msg: Any) -> list[str]:
+    return list(type(msg).get_fields_and_field_types().keys())
+
+
+def to_plain(value: Any) -> Any:
+    """Message -> nested dicts/lists of Python scalars, in field order."""
+    if is_message(value):
+        return {name: to_plain(getattr(value, name)) for name in message_fields(value)}
+    if isinstance(value, (list, tuple, np.ndarray)) or type(value).__name__ == 'array':
+        return [to_plain(v) for v in value]
+    if isinstance(value, np.generic):
+        return value.item()
+    if isinstance(value, bytes):
+        return list(value)
+    return value
+
+
+def _yaml_scalar(value: Any) -> str:
+    if isinstance(value, bool):
+        return 'true' if value else 'false'
+    if isinstance(value, float):
+        if math.isnan(value):
+            return '.nan'
+        if math.isinf(value):
+            return '.inf' if value > 0 else '-.inf'
+        return repr(value)
+    if isinstance(value, str):
+        if value == '' or value.strip() != value or any(c in value for c in ':#{}[],&*?|>!%@`\'"'):
+            return "'" + value.replace("'", "''") + "'"
+        return value
+    return str(value)
+
+
+def _yaml_lines(value: Any, indent: int) -> Iterator[str]:
+    pad = '  ' * indent
+    if isinstance(value, dict):
+        for key, item in value.items():
+            if isinstance(item, dict) and item:
+                yield f'{pad}{key}:'
+                yield from _yaml_lines(item, indent + 1)
+            elif isinstance(item, list) and item and any(isinstance(v, dict) for v in item):
+                yield f'{pad}{key}:'
+                for element in item:
+                    sub = list(_yaml_lines(element, indent + 1))
+                    yield f'{pad}- {sub[0].lstrip()}'
+                    yield from sub[1:]
+            elif isinstance(item, list):
+                if item:
+                    yield f'{pad}{key}:'
+                    for element in item:
+                        yield f'{pad}- {_yaml_scalar(element)}'
+                else:
+                    yield f'{pad}{key}: []'
+            else:
+                yield f'{pad}{key}: {_yaml_scalar(item)}'
+    else:
+        yield f'{pad}{_yaml_scalar(value)}'
+
+
+def to_yaml(msg: Any) -> str:
+    """Message -> YAML block in the layout of the real ``ros2 topic echo`` (block style)."""
+    return '\n'.join(_yaml_lines(to_plain(msg), 0)) + '\n'
+
+
+def get_field(msg: Any, dotted: str) -> Any:
+    """``msg`` field by dotted path (``header.stamp.sec``), as ``ros2 topic echo --field``."""
+    value = msg
+    for part in dotted.split('.'):
+        if not part:
+            continue
+        if not is_message(value) or part not in message_fields(value):
+            raise KeyError(f"field '{dotted}': no '{part}' in {type(value).__name__}")
+        value = getattr(value, part)
+    return value
+
+
+def flatten(msg: Any, prefix: str = '') -> dict[str, Any]:
+    """Message -> ordered {'header.stamp.sec': 3, 'position_eci_m.x': 7e6, ...} for one CSV row.
+
+    Fixed-size and bounded arrays get one column per element (``saturated.0``); a string is one
+    column.
+    """
+    row: dict[str, Any] = {}
+    for key, value in to_plain(msg).items() if is_message(msg) else []:
+        _flatten_into(row, f'{prefix}{key}', value)
+    return row
+
+
+def _flatten_into(row: dict[str, Any], key: str, value: Any) -> None:
+    if isinstance(value, dict):
+        for sub, item in value.items():
+            _flatten_into(row, f'{key}.{sub}', item)
+    elif isinstance(value, list):
+        for index, item in enumerate(value):
+            _flatten_into(row, f'{key}.{index}', item)
+    else:
+        row[key] = value
+
+
+def stamp_ns(msg: Any) -> int:
+    """Integer nanoseconds of ``msg.header.stamp`` (or of a ``builtin_interfaces/Time``)."""
+    stamp = msg.header.stamp if hasattr(msg, 'header') else msg
+    return int(stamp.sec) * 1_000_000_000 + int(stamp.nanosec)
+
+
+def time_msg_from_ns(t_ns: int):
+    """``builtin_interfaces/Time`` for integer nanoseconds (exact, no float on the way)."""
+    from builtin_interfaces.msg import Time
+    sec, nanosec = divmod(int(t_ns), 1_000_000_000)
+    return Time(sec=sec, nanosec=nanosec)
+
+
+def import_message_type(type_name: str):
+    """'gnc_msgs/msg/OrbitState' or 'gnc_msgs/OrbitState' -> the generated class."""
+    parts = type_name.split('/')
+    if len(parts) == 2:
+        parts = [parts[0], 'msg', parts[1]]
+    if len(parts) != 3 or not all(parts):
+        raise ValueError(f"'{type_name}' is not a message type name like 'pkg/msg/Type'")
+    module = importlib.import_module(f'{parts[0]}.{parts[1]}')
+    try:
+        return getattr(module, parts[2])
+    except AttributeError:
+        raise ValueError(f"package '{parts[0]}' has no {parts[1]} '{parts[2]}'") from None
