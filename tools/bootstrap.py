@@ -18,6 +18,7 @@ Standard library only: this runs before any virtual environment exists.
 
 from __future__ import annotations
 
+import fcntl
 import hashlib
 import json
 import os
@@ -175,11 +176,14 @@ def colcon_build(env: dict[str, str]) -> None:
 
 
 def main() -> None:
-    if SYSTEM_ROS.exists():
-        log(f'using system ROS 2 at {SYSTEM_ROS}')
-    else:
-        ensure_venv()
-    colcon_build(build_environment())
+    # Several shells (or test runs) may set up at once: one at a time, the rest wait.
+    with open(ROOT / '.gnc-setup.lock', 'a') as lock:
+        fcntl.flock(lock, fcntl.LOCK_EX)
+        if SYSTEM_ROS.exists():
+            log(f'using system ROS 2 at {SYSTEM_ROS}')
+        else:
+            ensure_venv()
+        colcon_build(build_environment())
 
 
 if __name__ == '__main__':

@@ -11,3 +11,7 @@ string mode
 bool paused
 # True once the last tick has been published and acknowledged.
 bool finished
+# Lockstep: participants that have not yet acknowledged the last tick.
+string[] waiting_for
+# Empty while healthy; otherwise why the clock stopped (e.g. an acknowledgement timeout).
+string error
