@@ -12,7 +12,6 @@ One step, called by both README commands (``./gnc run`` and ``./gnc test``):
 3. ``ros2_ws`` is built with colcon. Each package's sources are hashed; only packages whose hash
    changed (and the packages that depend on them) are rebuilt.
 
-The environment the build used is written to ``.gnc-env.sh`` so that ``env.sh`` can reproduce it.
 Standard library only: this runs before any virtual environment exists.
 """
 

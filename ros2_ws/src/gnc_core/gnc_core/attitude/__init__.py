@@ -1,0 +1,1 @@
+"""Rigid-body attitude dynamics, quaternion kinematics and geomagnetic field models (SI)."""

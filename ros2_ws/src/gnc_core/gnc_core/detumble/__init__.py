@@ -1,0 +1,1 @@
+"""Magnetorquer detumbling: control laws, gain design, saturation and metrics (SI)."""

@@ -1,0 +1,1 @@
+"""Astrodynamics: elements, J2 mean and periodic theory, Gauss control matrix, Cowell truth (SI)."""
