@@ -146,14 +146,17 @@ def package_hash(src: Path) -> str:
     return sha256_of_files(files)
 
 
+def changed_packages(old: dict[str, str], new: dict[str, str], is_installed) -> list[str]:
+    """Packages whose source hash differs from the last successful build, or not installed."""
+    return [name for name in new if old.get(name) != new[name] or not is_installed(name)]
+
+
 def colcon_build(env: dict[str, str]) -> None:
     packages = package_dirs()
     hashes = {name: package_hash(src) for name, src in packages.items()}
     old = json.loads(STAMPS.read_text()) if STAMPS.exists() else {}
     installed = (WS / 'install' / 'setup.bash').exists()
-    changed = [name for name in packages
-               if old.get(name) != hashes[name]
-               or not (WS / 'install' / name).exists()]
+    changed = changed_packages(old, hashes, lambda name: (WS / 'install' / name).exists())
     if installed and not changed:
         return
     cmd = ['colcon', '--log-base', str(WS / 'log'), 'build',
