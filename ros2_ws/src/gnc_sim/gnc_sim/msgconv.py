@@ -44,7 +44,9 @@ def _yaml_scalar(value: Any) -> str:
             return '.nan'
         if math.isinf(value):
             return '.inf' if value > 0 else '-.inf'
-        return repr(value)
+        text = repr(value)
+        # YAML 1.1 (PyYAML) reads '2e-05' as a string; '2.0e-05' is a float (as yaml.dump).
+        return text.replace('e', '.0e', 1) if 'e' in text and '.' not in text else text
     if isinstance(value, str):
         if value == '' or value.strip() != value or any(c in value for c in ':#{}[],&*?|>!%@`\'"'):
             return "'" + value.replace("'", "''") + "'"
