@@ -1,0 +1,33 @@
+"""``./gnc bench``: every benchmark of the project, one after the other.
+
+    ./gnc bench [--quick]
+
+``--quick`` runs fewer repetitions (a smoke test of the benchmarks themselves). Figures and what
+they mean: docs/clock-protocol.md (lockstep).
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from pathlib import Path
+
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+
+import lockstep  # noqa: E402  (bench/lockstep.py, next to this file)
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(description='Run every benchmark.')
+    parser.add_argument('--quick', action='store_true', help='fewer repetitions and ticks')
+    args = parser.parse_args(argv)
+    print('== lockstep: 3-process demo graph vs raw round trip (bench/lockstep.py)', flush=True)
+    if args.quick:
+        lockstep.run(repeats=1, ticks=1000, round_trips=1000)
+    else:
+        lockstep.run(repeats=5, ticks=3000, round_trips=3000, variants=True)
+    return 0
+
+
+if __name__ == '__main__':
+    sys.exit(main())

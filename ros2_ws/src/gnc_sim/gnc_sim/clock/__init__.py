@@ -1,0 +1,1 @@
+"""The sim clock: ``core`` (ROS-free tick arithmetic, acknowledgements, pacing) and ``node``."""

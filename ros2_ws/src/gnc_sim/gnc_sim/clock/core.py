@@ -1,0 +1,381 @@
+"""The sim clock's functional core: configuration, tick arithmetic, acknowledgements, pacing.
+
+No ROS here. The node (``gnc_sim.clock.node``) feeds the core wall times (monotonic seconds) and
+acknowledgements and publishes the ticks it hands out. Sim time is integer nanoseconds
+throughout: tick k is at ``start_ns + k * step_ns`` (no float accumulation), tick 0 is the start
+time and the last tick is the one at the end time, so a run publishes N + 1 ticks for N steps.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from decimal import Decimal, InvalidOperation
+from typing import Any, Mapping
+
+NS_PER_S = 1_000_000_000
+MODES = ('lockstep', 'paced', 'fast')
+# builtin_interfaces/Time.sec is an int32.
+MAX_TIME_NS = (2 ** 31 - 1) * NS_PER_S
+# Lockstep: a tick still waiting for acknowledgements is published again after this much wall
+# time, so a participant that joined late (or whose ack was lost before discovery finished)
+# gets it; participants ignore the repeat, or acknowledge again if they had finished it [s].
+RESEND_AFTER_S = 0.2
+# Paced mode: when the clock falls this far behind real time (a stalled machine), it re-bases
+# instead of publishing the backlog in a burst [s of wall time].
+PACED_MAX_LAG_S = 1.0
+
+# Results of ClockCore.acknowledge().
+ACCEPTED = 'accepted'        # counted; others still owe this tick
+COMPLETE = 'complete'        # the last outstanding acknowledgement of this tick
+DUPLICATE = 'duplicate'      # this participant had already acknowledged this tick
+STALE = 'stale'              # for an older tick (e.g. a repeat after a resend)
+FUTURE = 'future'            # for a tick not published yet (another clock in the domain?)
+UNKNOWN = 'unknown'          # not a declared participant
+IGNORED = 'ignored'          # paced and fast mode take no acknowledgements
+
+
+class ConfigError(ValueError):
+    """A bad clock parameter; the message names it."""
+
+    def __init__(self, parameter: str, problem: str) -> None:
+        self.parameter = parameter
+        super().__init__(f"parameter '{parameter}': {problem}")
+
+
+def format_time(t_ns: int) -> str:
+    """Integer nanoseconds -> '12.300000000' (seconds, exact, nine decimals)."""
+    sign = '-' if t_ns < 0 else ''
+    sec, nsec = divmod(abs(int(t_ns)), NS_PER_S)
+    return f'{sign}{sec}.{nsec:09d}'
+
+
+def finite_float(name: str, value: Any) -> float:
+    """``value`` as a float; ConfigError for NaN, infinities, booleans and non-numbers."""
+    if isinstance(value, bool) or not isinstance(value, (int, float)):
+        raise ConfigError(name, f'must be a number, got {type(value).__name__} {value!r}')
+    result = float(value)
+    if not math.isfinite(result):
+        raise ConfigError(name, f'must be a finite number, got {result!r}')
+    return result
+
+
+def seconds_to_ns(name: str, seconds: Any) -> int:
+    """Seconds (as written, e.g. 0.1) -> exact integer nanoseconds; ConfigError if not whole.
+
+    The float's shortest decimal form is what the user wrote, so 0.1 becomes exactly
+    100000000 ns; 1e-10 s is refused (not a whole number of nanoseconds).
+    """
+    value = finite_float(name, seconds)
+    try:
+        exact = Decimal(repr(value)) * NS_PER_S
+    except InvalidOperation:  # pragma: no cover - repr of a finite float always parses
+        raise ConfigError(name, f'cannot convert {value!r} s to nanoseconds') from None
+    if exact != exact.to_integral_value():
+        raise ConfigError(name, f'{value!r} s is not a whole number of nanoseconds')
+    return int(exact)
+
+
+def _positive_float(name: str, value: Any) -> float:
+    result = finite_float(name, value)
+    if result <= 0.0:
+        raise ConfigError(name, f'must be > 0, got {result!r}')
+    return result
+
+
+def _participants(value: Any, mode: str) -> tuple[str, ...]:
+    name = 'participants'
+    if value is None:
+        value = []
+    if not isinstance(value, (list, tuple)) or not all(isinstance(v, str) for v in value):
+        raise ConfigError(name, f'must be a list of participant names (strings), got {value!r}')
+    names = tuple(value)
+    if any(not n.strip() for n in names):
+        raise ConfigError(name, f'contains an empty name: {list(names)!r}')
+    duplicates = sorted({n for n in names if names.count(n) > 1})
+    if duplicates:
+        raise ConfigError(name, f'names {", ".join(map(repr, duplicates))} more than once')
+    if mode == 'lockstep' and not names:
+        raise ConfigError(name, 'must name at least one participant in lockstep mode (the '
+                                'nodes whose acknowledgements the clock waits for)')
+    return names
+
+
+@dataclass(frozen=True)
+class ClockConfig:
+    """Validated clock parameters; times in integer nanoseconds, timeouts in wall seconds."""
+
+    mode: str
+    step_ns: int
+    start_ns: int
+    end_ns: int
+    real_time_factor: float
+    participants: tuple[str, ...]
+    ack_timeout_s: float
+    startup_timeout_s: float
+    start_paused: bool
+
+    @property
+    def last_index(self) -> int:
+        """Index of the last tick (the one at ``end_ns``): N for N steps."""
+        return (self.end_ns - self.start_ns) // self.step_ns
+
+    @property
+    def tick_count(self) -> int:
+        """Ticks a whole run publishes: N + 1."""
+        return self.last_index + 1
+
+    @property
+    def lockstep(self) -> bool:
+        return self.mode == 'lockstep'
+
+    def time_ns(self, index: int) -> int:
+        """Sim time of tick ``index`` [ns]."""
+        return self.start_ns + index * self.step_ns
+
+    def tick_wall_s(self) -> float:
+        """Paced mode: wall seconds between ticks."""
+        return self.step_ns / NS_PER_S / self.real_time_factor
+
+
+def config_from_parameters(values: Mapping[str, Any]) -> ClockConfig:
+    """The parameters as declared by the node (name -> value) -> ClockConfig, or ConfigError.
+
+    ``end_s`` has no default (None means: not given).
+    """
+    mode = values.get('mode', 'lockstep')
+    if mode not in MODES:
+        raise ConfigError('mode', f'unknown mode {mode!r} (one of: {", ".join(MODES)})')
+    step_ns = seconds_to_ns('step_s', values.get('step_s', 0.1))
+    if step_ns <= 0:
+        raise ConfigError('step_s', f'must be > 0, got {step_ns / NS_PER_S!r}')
+    start_ns = seconds_to_ns('start_s', values.get('start_s', 0.0))
+    if start_ns < 0:
+        raise ConfigError('start_s', 'must be >= 0 (builtin_interfaces/Time holds no negative '
+                                     f'times), got {start_ns / NS_PER_S!r}')
+    end_ns = _end_ns(values.get('end_s'), start_ns, step_ns)
+    participants = _participants(values.get('participants'), mode)
+    start_paused = values.get('start_paused', False)
+    if not isinstance(start_paused, bool):
+        raise ConfigError('start_paused', f'must be true or false, got {start_paused!r}')
+    return ClockConfig(
+        mode=mode, step_ns=step_ns, start_ns=start_ns, end_ns=end_ns,
+        real_time_factor=_positive_float('real_time_factor',
+                                         values.get('real_time_factor', 1.0)),
+        participants=participants,
+        ack_timeout_s=_positive_float('ack_timeout_s', values.get('ack_timeout_s', 10.0)),
+        startup_timeout_s=_positive_float('startup_timeout_s',
+                                          values.get('startup_timeout_s', 30.0)),
+        start_paused=start_paused)
+
+
+def _end_ns(value: Any, start_ns: int, step_ns: int) -> int:
+    if value is None:
+        raise ConfigError('end_s', 'is required: the sim time of the last tick [s]')
+    end_ns = seconds_to_ns('end_s', value)
+    if end_ns <= start_ns:
+        raise ConfigError('end_s', f'must be > start_s ({format_time(start_ns)} s), '
+                                   f'got {format_time(end_ns)} s')
+    if end_ns > MAX_TIME_NS:
+        raise ConfigError('end_s', f'must be <= {MAX_TIME_NS // NS_PER_S} s '
+                                   '(builtin_interfaces/Time.sec is an int32)')
+    span = end_ns - start_ns
+    if span % step_ns:
+        below = start_ns + span // step_ns * step_ns
+        raise ConfigError('end_s', f'end_s - start_s = {format_time(span)} s is not a whole '
+                                   f'number of steps of step_s = {format_time(step_ns)} s '
+                                   f'(e.g. end_s = {format_time(below)} or '
+                                   f'{format_time(below + step_ns)})')
+    return end_ns
+
+
+def describe_timeout(waiting: list[str], t_ns: int, timeout_s: float) -> str:
+    """"participant 'controller' did not acknowledge tick t=12.300000000 s within 10.0 s"."""
+    names = ', '.join(f"'{n}'" for n in waiting)
+    who = f'participant {names}' if len(waiting) == 1 else f'participants {names}'
+    return f'{who} did not acknowledge tick t={format_time(t_ns)} s within {timeout_s:.1f} s'
+
+
+class ClockCore:
+    """What the clock does next, from wall time and acknowledgements (one instance per run).
+
+    ``now_s`` arguments are monotonic wall seconds. The node asks ``can_publish(now)`` and, while
+    true, calls ``publish(now)`` and sends the tick it returns.
+    """
+
+    def __init__(self, config: ClockConfig) -> None:
+        self.config = config
+        self.next_index = 0          # index of the next tick to publish
+        self.paused = config.start_paused
+        self.step_budget = 0         # ticks still to publish while paused (StepClock)
+        self.finished = False
+        self.error = ''
+        self.waiting: set[str] = set()
+        self.sent_at_s: float | None = None     # wall time the waiting tick was first sent
+        self.resent_at_s: float | None = None
+        self.resends = 0             # repeats of a waiting tick (start-up, lost acks)
+        self.first_sent_s: float | None = None  # wall time tick 0 went out
+        self.second_sent_s: float | None = None  # tick 1: every participant had done tick 0
+        self._pace_index = 0         # paced mode: tick _pace_index is due at _pace_wall_s
+        self._pace_wall_s: float | None = None   # set when the first tick may go out
+
+    # -- state ------------------------------------------------------------------------------
+
+    @property
+    def ticks_published(self) -> int:
+        return self.next_index
+
+    @property
+    def last_ns(self) -> int | None:
+        """Sim time of the last tick published, None before the first."""
+        return self.config.time_ns(self.next_index - 1) if self.next_index else None
+
+    @property
+    def stamp_ns(self) -> int:
+        """ClockStatus.stamp: the last tick published (the start time before any)."""
+        last = self.last_ns
+        return self.config.start_ns if last is None else last
+
+    @property
+    def all_published(self) -> bool:
+        return self.next_index > self.config.last_index
+
+    @property
+    def ended(self) -> bool:
+        return self.finished or bool(self.error)
+
+    def waiting_for(self) -> list[str]:
+        return sorted(self.waiting)
+
+    def rate_after_first(self, now_s: float) -> float | None:
+        """Ticks per wall second since tick 1 went out (start-up excluded); None if < 2 ticks."""
+        if self.second_sent_s is None or now_s <= self.second_sent_s:
+            return None
+        return (self.next_index - 1) / (now_s - self.second_sent_s)
+
+    # -- publishing -------------------------------------------------------------------------
+
+    def due_s(self, index: int) -> float:
+        """Paced mode: wall time at which tick ``index`` is due."""
+        offset_ns = (index - self._pace_index) * self.config.step_ns
+        return self._pace_wall_s + offset_ns / NS_PER_S / self.config.real_time_factor
+
+    def can_publish(self, now_s: float, early_s: float = 0.0) -> bool:
+        """True when the next tick may go out now (``early_s``: paced-mode tolerance)."""
+        if self.ended or self.all_published or self.waiting:
+            return False
+        if self.paused:
+            return self.step_budget > 0   # stepping ignores pacing
+        if self.config.mode == 'paced':
+            if self._pace_wall_s is None or \
+                    now_s - self.due_s(self.next_index) > PACED_MAX_LAG_S:
+                self.rebase(now_s)
+            return now_s + early_s >= self.due_s(self.next_index)
+        return True
+
+    def publish(self, now_s: float) -> int:
+        """Hand out the next tick (call only when ``can_publish``); returns its time [ns]."""
+        t_ns = self.config.time_ns(self.next_index)
+        self.next_index += 1
+        if self.paused:
+            self.step_budget -= 1
+        if self.next_index == 1:
+            self.first_sent_s = now_s
+        elif self.next_index == 2:
+            self.second_sent_s = now_s
+        if self.config.lockstep:
+            self.waiting = set(self.config.participants)
+            self.sent_at_s = self.resent_at_s = now_s
+        elif self.all_published:
+            self.finished = True
+        return t_ns
+
+    def rebase(self, now_s: float) -> None:
+        """Paced mode: the next tick is due now (after a resume or a stall)."""
+        self._pace_index = self.next_index
+        self._pace_wall_s = now_s
+
+    # -- acknowledgements -------------------------------------------------------------------
+
+    def acknowledge(self, participant: str, t_ns: int) -> str:
+        """Count ``participant``'s acknowledgement of tick ``t_ns``; one of the results above."""
+        if not self.config.lockstep or self.ended:
+            return IGNORED
+        if participant not in self.config.participants:
+            return UNKNOWN
+        last = self.last_ns
+        if last is None or t_ns > last:
+            return FUTURE
+        if t_ns < last:
+            return STALE
+        if participant not in self.waiting:
+            return DUPLICATE
+        self.waiting.discard(participant)
+        if self.waiting:
+            return ACCEPTED
+        if self.all_published:
+            self.finished = True
+        return COMPLETE
+
+    def should_resend(self, now_s: float) -> bool:
+        """Lockstep: True (and noted) when the waiting tick is due for a repeat."""
+        if self.ended or not self.waiting or self.resent_at_s is None:
+            return False
+        if now_s - self.resent_at_s < RESEND_AFTER_S:
+            return False
+        self.resent_at_s = now_s
+        self.resends += 1
+        return True
+
+    def check_timeout(self, now_s: float) -> str | None:
+        """Lockstep: the error (and the run ends) once a participant is overdue, else None.
+
+        Tick 0 gets ``startup_timeout_s`` (participants may still be starting); every later tick
+        ``ack_timeout_s``.
+        """
+        if self.ended or not self.waiting or self.sent_at_s is None:
+            return None
+        limit = self.config.startup_timeout_s if self.next_index == 1 else \
+            self.config.ack_timeout_s
+        if now_s - self.sent_at_s <= limit:
+            return None
+        self.error = describe_timeout(self.waiting_for(), self.last_ns, limit)
+        return self.error
+
+    # -- pause, resume, step ----------------------------------------------------------------
+
+    def pause(self) -> tuple[bool, str]:
+        if self.ended:
+            return False, 'the run has ended'
+        if self.paused:
+            return True, f'already paused at t={format_time(self.stamp_ns)} s'
+        self.paused = True
+        self.step_budget = 0
+        return True, f'paused at t={format_time(self.stamp_ns)} s'
+
+    def resume(self, now_s: float) -> tuple[bool, str]:
+        if self.ended:
+            return False, 'the run has ended'
+        if not self.paused:
+            return True, 'already running'
+        self.paused = False
+        self.step_budget = 0
+        self.rebase(now_s)
+        return True, f'resumed at t={format_time(self.stamp_ns)} s'
+
+    def step(self, ticks: int) -> tuple[bool, str, int]:
+        """Queue ``ticks`` more ticks while paused; (ok, message, sim time after them [ns])."""
+        if self.ended:
+            return False, 'the run has ended', self.stamp_ns
+        if not self.paused:
+            return False, 'the clock is running: pause it first (/clock/pause)', self.stamp_ns
+        if ticks < 1:
+            return False, f'ticks must be >= 1, got {ticks}', self.stamp_ns
+        left = self.config.tick_count - self.next_index - self.step_budget
+        if left <= 0:
+            return False, 'no ticks left before the end', self.stamp_ns
+        granted = min(ticks, left)
+        self.step_budget += granted
+        target_ns = self.config.time_ns(self.next_index + self.step_budget - 1)
+        note = '' if granted == ticks else f' (only {granted} left before the end)'
+        return True, f'stepping {granted} ticks to t={format_time(target_ns)} s{note}', target_ns

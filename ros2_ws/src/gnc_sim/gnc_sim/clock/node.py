@@ -1,0 +1,259 @@
+"""The sim clock node (``ros2 run gnc_sim sim_clock``): publishes /clock in lockstep, paced or
+fast mode, with pause / resume / step services and a status topic. The ROS shell around
+``gnc_sim.clock.core``; the protocol is in docs/clock-protocol.md.
+"""
+
+from __future__ import annotations
+
+import time
+
+from rclpy.clock import Clock as RclpyClock
+from rclpy.clock import ClockType
+from rclpy.duration import Duration
+from rclpy.node import Node
+from rclpy.parameter import Parameter
+
+from gnc_sim import lockstep
+from gnc_sim.clock import core
+from gnc_sim.clock.core import format_time
+
+WATCHDOG_PERIOD_S = 0.05     # timeouts, resends, periodic status, exit [s of wall time]
+STATUS_PERIOD_S = 0.5        # ClockStatus at least this often [s]
+EXIT_LINGER_S = 1.0          # at the end: wait up to this long for the last messages' acks [s]
+FAST_BURST_S = 0.01          # fast mode: publish for this long, then let services run [s]
+PACED_MIN_PERIOD_S = 0.001   # paced mode: shortest pump period [s]
+
+PARAMETERS = {
+    'mode': ('lockstep', "'lockstep' (wait for every participant's ack), 'paced' (real-time "
+                         "factor, no acks) or 'fast' (as fast as possible, no acks)"),
+    'step_s': (0.1, 'Sim time between ticks [s]; a whole number of nanoseconds'),
+    'start_s': (0.0, 'Sim time of tick 0 [s]'),
+    'end_s': (None, 'Sim time of the last tick [s]; required, > start_s, a whole number of '
+                    'steps after it'),
+    'real_time_factor': (1.0, 'Paced mode: sim seconds per wall second (1 = real time)'),
+    'participants': ([], 'Lockstep: names of the participants whose acks each tick waits for'),
+    'ack_timeout_s': (10.0, 'Lockstep: wall seconds a participant may take to ack a tick'),
+    'startup_timeout_s': (30.0, 'Lockstep: wall seconds the participants may take to ack '
+                                'tick 0 (they may still be starting)'),
+    'start_paused': (False, 'Start paused: no tick until /clock/resume or /clock/step'),
+}
+
+
+def _steady() -> RclpyClock:
+    return RclpyClock(clock_type=ClockType.STEADY_TIME)
+
+
+class SimClock(Node):
+    """Publishes tick k of /clock at t_k = start + k * step; see the module docstring."""
+
+    DEFAULT_NAME = 'sim_clock'
+
+    def __init__(self, **kwargs) -> None:
+        super().__init__(self.DEFAULT_NAME, **kwargs)
+        values = {name: lockstep.declare(self, name, default, text)
+                  for name, (default, text) in PARAMETERS.items()}
+        self.config = core.config_from_parameters(values)
+        self._own_time_source()
+        self.core = core.ClockCore(self.config)
+        self._exit_code: int | None = None
+        self._exit_deadline = 0.0
+        self._next_status_s = 0.0
+        self._unknown_warned: set[str] = set()
+        self._future_warned = False
+        self._make_interfaces()
+        self.get_logger().info(self._describe())
+
+    # -- set-up -----------------------------------------------------------------------------
+
+    def _own_time_source(self) -> None:
+        """The clock is the source of sim time: it runs on wall time whatever use_sim_time says.
+
+        (With use_sim_time it would subscribe to its own /clock: one wasted callback per tick.)
+        """
+        if self.get_parameter('use_sim_time').value:
+            self.set_parameters([Parameter('use_sim_time', Parameter.Type.BOOL, False)])
+
+    def _make_interfaces(self) -> None:
+        from gnc_msgs.msg import ClockStatus, TickAck
+        from gnc_msgs.srv import StepClock
+        from rosgraph_msgs.msg import Clock
+        from std_srvs.srv import Trigger
+        self._tick = Clock()
+        self._clock_pub = self.create_publisher(Clock, lockstep.CLOCK_TOPIC, lockstep.CLOCK_QOS)
+        self._status_pub = self.create_publisher(ClockStatus, lockstep.STATUS_TOPIC,
+                                                 lockstep.STATUS_QOS)
+        self._status_type = ClockStatus
+        if self.config.lockstep:
+            self.create_subscription(TickAck, lockstep.ACK_TOPIC, self._on_ack,
+                                     lockstep.ACK_QOS)
+        self.create_service(Trigger, lockstep.PAUSE_SERVICE, self._on_pause)
+        self.create_service(Trigger, lockstep.RESUME_SERVICE, self._on_resume)
+        self.create_service(StepClock, lockstep.STEP_SERVICE, self._on_step)
+        self.create_timer(WATCHDOG_PERIOD_S, self._on_watchdog, clock=_steady())
+        if not self.config.lockstep:
+            self.create_timer(self._pump_period_s(), self._on_pump, clock=_steady())
+
+    def _pump_period_s(self) -> float:
+        if self.config.mode == 'fast':
+            return PACED_MIN_PERIOD_S
+        return max(PACED_MIN_PERIOD_S, self.config.tick_wall_s())
+
+    def _describe(self) -> str:
+        cfg = self.config
+        text = (f'{cfg.mode} clock: t={format_time(cfg.start_ns)}..{format_time(cfg.end_ns)} s '
+                f'in steps of {format_time(cfg.step_ns)} s ({cfg.tick_count} ticks)')
+        if cfg.lockstep:
+            text += (f', participants {list(cfg.participants)}, ack timeout '
+                     f'{cfg.ack_timeout_s} s')
+        elif cfg.mode == 'paced':
+            text += f', real-time factor {cfg.real_time_factor}'
+        return text + (', paused' if cfg.start_paused else '')
+
+    # -- ticks ------------------------------------------------------------------------------
+
+    def _publish_ready(self, now_s: float, early_s: float = 0.0) -> None:
+        """Publish every tick that may go out now (fast mode: for at most FAST_BURST_S)."""
+        burst_end = now_s + FAST_BURST_S
+        while self.core.can_publish(now_s, early_s):
+            self._send_tick(self.core.publish(now_s))
+            if self.core.ended:
+                self._finish()
+                return
+            if self.config.mode == 'fast':
+                now_s = time.monotonic()
+                if now_s > burst_end:
+                    return
+
+    def _send_tick(self, t_ns: int) -> None:
+        stamp = self._tick.clock
+        stamp.sec, stamp.nanosec = divmod(t_ns, core.NS_PER_S)
+        self._clock_pub.publish(self._tick)
+
+    def _on_ack(self, msg) -> None:
+        stamp = msg.stamp
+        result = self.core.acknowledge(msg.participant, stamp.sec * core.NS_PER_S + stamp.nanosec)
+        if result == core.COMPLETE:
+            if self.core.finished:
+                self._finish()
+            else:
+                self._publish_ready(time.monotonic())
+        elif result in (core.UNKNOWN, core.FUTURE):
+            self._odd_ack(result, msg)
+
+    def _odd_ack(self, result: str, msg) -> None:
+        t_ns = lockstep.stamp_to_ns(msg.stamp)
+        if result == core.UNKNOWN and msg.participant not in self._unknown_warned:
+            self._unknown_warned.add(msg.participant)
+            self.get_logger().warn(
+                f"ignoring acks from '{msg.participant}': not a declared participant "
+                f'(participants: {list(self.config.participants)})')
+        elif result == core.FUTURE and not self._future_warned:
+            self._future_warned = True
+            self.get_logger().warn(
+                f"'{msg.participant}' acknowledged t={format_time(t_ns)} s, which this clock "
+                'has not published (is another clock running in this ROS domain?)')
+
+    def _on_pump(self) -> None:
+        """Paced and fast mode: publish what is due."""
+        if self._exit_code is None:
+            self._publish_ready(time.monotonic(), early_s=self._pump_period_s() / 2)
+
+    def _on_watchdog(self) -> None:
+        now_s = time.monotonic()
+        if self._exit_code is not None:
+            self._maybe_exit(now_s)
+            return
+        if self.config.lockstep:
+            error = self.core.check_timeout(now_s)
+            if error:
+                self.get_logger().error(error)
+                self._end(lockstep.EXIT_ACK_TIMEOUT)
+                return
+            if self.core.should_resend(now_s):
+                self._send_tick(self.core.last_ns)
+            self._publish_ready(now_s)
+        if now_s >= self._next_status_s:
+            self._publish_status()
+
+    # -- status and the end -----------------------------------------------------------------
+
+    def _publish_status(self) -> None:
+        msg = self._status_type()
+        lockstep.time_msg(self.core.stamp_ns, msg.stamp)
+        lockstep.time_msg(self.config.end_ns, msg.end)
+        msg.ticks = self.core.ticks_published
+        msg.mode = self.config.mode
+        msg.paused = self.core.paused
+        msg.finished = self.core.finished
+        msg.waiting_for = self.core.waiting_for()
+        msg.error = self.core.error
+        self._status_pub.publish(msg)
+        self._next_status_s = time.monotonic() + STATUS_PERIOD_S
+
+    def _finish(self) -> None:
+        now_s = time.monotonic()
+        ticks = self.core.ticks_published
+        wall_s = now_s - (self.core.first_sent_s or now_s)
+        rate = self.core.rate_after_first(now_s)
+        pace = '' if rate is None else f', {rate:.0f} ticks/s after tick 0'
+        if self.config.lockstep:
+            pace += f' ({self.core.resends} resends)'
+        self.get_logger().info(
+            f'finished at t={format_time(self.core.stamp_ns)} s: {ticks} ticks in {wall_s:.3f} s '
+            f'wall{pace}')
+        self._end(lockstep.EXIT_OK)
+
+    def _end(self, code: int) -> None:
+        """Final status now; exit once it (and the last tick) is acknowledged, or after 1 s."""
+        self._publish_status()
+        self._exit_code = code
+        self._exit_deadline = time.monotonic() + EXIT_LINGER_S
+
+    def _maybe_exit(self, now_s: float) -> None:
+        zero = Duration(seconds=0)
+        delivered = self._status_pub.wait_for_all_acked(zero) and \
+            self._clock_pub.wait_for_all_acked(zero)
+        if delivered or now_s > self._exit_deadline:
+            lockstep.request_exit(self, self._exit_code)
+
+    # -- services ---------------------------------------------------------------------------
+
+    def _on_pause(self, _request, response):
+        response.success, response.message = self.core.pause()
+        self._log_service('pause', response)
+        return response
+
+    def _on_resume(self, _request, response):
+        response.success, response.message = self.core.resume(time.monotonic())
+        self._log_service('resume', response)
+        if response.success:
+            self._publish_ready(time.monotonic())
+        return response
+
+    def _on_step(self, request, response):
+        response.success, response.message, target_ns = self.core.step(int(request.ticks))
+        lockstep.time_msg(target_ns, response.stamp)
+        self._log_service('step', response)
+        if response.success:
+            self._publish_ready(time.monotonic())
+        return response
+
+    def _log_service(self, what: str, response) -> None:
+        # (rclpy wants one severity per call site.)
+        if response.success:
+            self.get_logger().info(f'{what}: {response.message}')
+        else:
+            self.get_logger().warn(f'{what} refused: {response.message}')
+        if self._exit_code is None:
+            self._publish_status()
+
+
+NODE_CLASS = SimClock
+
+
+def main(args=None) -> None:
+    lockstep.run_node(SimClock, args, interrupted_code=lockstep.EXIT_INTERRUPTED)
+
+
+if __name__ == '__main__':
+    main()

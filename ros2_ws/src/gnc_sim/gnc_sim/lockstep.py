@@ -1,0 +1,359 @@
+"""The participant side of the lockstep protocol, and the shell every gnc_sim node runs in.
+
+A lockstep participant sees every tick of ``/clock`` (its own RELIABLE subscription; rclpy's time
+source takes ``/clock`` best-effort with depth 1 and may skip ticks) and tells the sim clock on
+``/clock/ack`` when it has finished a tick; the clock publishes tick k+1 only when every declared
+participant acknowledged tick k. See docs/clock-protocol.md.
+
+Typical use, in a node's constructor::
+
+    self.participant = LockstepParticipant(self, self.on_tick)
+
+    def on_tick(self, t_ns: int) -> bool:
+        ...            # do the tick's work, stamped t_ns
+        return True    # done, the helper acks; False: call self.participant.ack(t_ns) later
+
+A node whose tick needs an input that may not have arrived yet returns False (the tick is
+*parked*) and calls ``ack`` from the input's callback. It never waits inside a callback.
+
+The module also holds the node shell: QoS profiles of the protocol, parameter declaration,
+``request_exit`` and ``run_node`` (the ``main`` of every node: lean executor loop, exit codes).
+"""
+
+from __future__ import annotations
+
+import os
+import sys
+import time
+from typing import Any, Callable, Iterable
+
+from rclpy.node import Node
+from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
+
+from gnc_sim.clock.core import NS_PER_S, format_time  # noqa: F401  (re-exported for nodes)
+CLOCK_TOPIC = '/clock'
+ACK_TOPIC = '/clock/ack'
+STATUS_TOPIC = '/clock/status'
+PAUSE_SERVICE = '/clock/pause'
+RESUME_SERVICE = '/clock/resume'
+STEP_SERVICE = '/clock/step'
+# Exit codes of gnc_sim nodes (docs/clock-protocol.md).
+EXIT_OK = 0
+EXIT_ERROR = 1
+EXIT_BAD_PARAMETER = 2
+EXIT_ACK_TIMEOUT = 3
+EXIT_FAULT_CRASH = 7
+EXIT_INTERRUPTED = 130
+
+# /clock as the clock publishes it and participants take it: every tick, in order. (Lockstep
+# never has more than one tick in flight per participant; the depth covers paced/fast bursts.)
+CLOCK_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=100,
+                       reliability=ReliabilityPolicy.RELIABLE,
+                       durability=DurabilityPolicy.VOLATILE)
+ACK_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=100,
+                     reliability=ReliabilityPolicy.RELIABLE,
+                     durability=DurabilityPolicy.VOLATILE)
+# /clock/status: the latest status is kept for late joiners.
+STATUS_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1,
+                        reliability=ReliabilityPolicy.RELIABLE,
+                        durability=DurabilityPolicy.TRANSIENT_LOCAL)
+# Data a participant parks on (states, commands), for publishers and subscribers alike:
+# reliable, and transient-local so that a message published before the subscriber had been
+# discovered (the first tick of a run) is still delivered. Volatile subscribers
+# (`ros2 topic echo`, a plain recorder) are compatible with these publishers.
+DATA_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=100,
+                      reliability=ReliabilityPolicy.RELIABLE,
+                      durability=DurabilityPolicy.TRANSIENT_LOCAL)
+
+
+class ParameterError(ValueError):
+    """A bad node parameter; the message names it. ``run_node`` turns it into exit code 2."""
+
+    def __init__(self, parameter: str, problem: str) -> None:
+        self.parameter = parameter
+        super().__init__(f"parameter '{parameter}': {problem}")
+
+
+def declare(node: Node, name: str, default: Any, description: str) -> Any:
+    """Declare a read-only parameter with a description; returns its value (None if unset).
+
+    Typing is dynamic so that ``end_s:=60`` works as well as ``60.0``; the caller validates.
+    """
+    from rcl_interfaces.msg import ParameterDescriptor
+    descriptor = ParameterDescriptor(description=description, dynamic_typing=True,
+                                     read_only=True)
+    value = node.declare_parameter(name, default, descriptor).value
+    is_array = isinstance(value, tuple) or type(value).__name__ == 'array'   # array.array('d')
+    return list(value) if is_array else value
+
+
+def number(name: str, value: Any, minimum: float | None = None,
+           strictly_above: float | None = None) -> float:
+    """A finite float parameter (ints accepted), optionally bounded; ParameterError if not."""
+    import math
+    if isinstance(value, bool) or not isinstance(value, (int, float)):
+        raise ParameterError(name, f'must be a number, got {type(value).__name__} {value!r}')
+    result = float(value)
+    if not math.isfinite(result):
+        raise ParameterError(name, f'must be a finite number, got {result!r}')
+    if minimum is not None and result < minimum:
+        raise ParameterError(name, f'must be >= {minimum!r}, got {result!r}')
+    if strictly_above is not None and result <= strictly_above:
+        raise ParameterError(name, f'must be > {strictly_above!r}, got {result!r}')
+    return result
+
+
+def vector3(name: str, value: Any) -> tuple[float, float, float]:
+    """Three finite numbers (a list parameter); ParameterError if not."""
+    if not isinstance(value, (list, tuple)) or len(value) != 3:
+        raise ParameterError(name, f'must be a list of 3 numbers, got {value!r}')
+    x, y, z = (number(f'{name}[{i}]', v) for i, v in enumerate(value))
+    return x, y, z
+
+
+def integer(name: str, value: Any) -> int:
+    if isinstance(value, bool) or not isinstance(value, int):
+        raise ParameterError(name, f'must be an integer, got {type(value).__name__} {value!r}')
+    return value
+
+
+def stamp_to_ns(stamp) -> int:
+    """``builtin_interfaces/Time`` -> integer nanoseconds."""
+    return stamp.sec * NS_PER_S + stamp.nanosec
+
+
+def time_msg(t_ns: int, msg=None):
+    """Integer nanoseconds -> ``builtin_interfaces/Time`` (filled into ``msg`` if given)."""
+    from builtin_interfaces.msg import Time
+    msg = Time() if msg is None else msg
+    msg.sec, msg.nanosec = divmod(int(t_ns), NS_PER_S)
+    return msg
+
+
+def request_exit(node: Node, code: int) -> None:
+    """End ``node``'s process with ``code`` after the current callback returns.
+
+    Under ``spin_node`` (one node per process) the loop notices and exits quietly. A node built
+    by someone else (the orchestrator's ``--in-process`` mode) gets ``SystemExit(code)`` raised
+    from the callback, which that executor's caller handles.
+    """
+    node._gnc_exit_code = code
+    done = getattr(node, '_gnc_exit_future', None)
+    if done is None:
+        raise SystemExit(code)
+    if not done.done():
+        done.set_result(code)
+
+
+class LockstepParticipant:
+    """Lockstep protocol for one node: every tick of /clock in order, acknowledgements, faults.
+
+    :param node: the node (any ``rclpy.node.Node``).
+    :param on_tick: ``on_tick(t_ns) -> bool`` called once per new tick (integer ns). True: the
+        tick is done and acknowledged now. False: deferred; the node calls ``ack(t_ns)`` later.
+    :param name: participant name the clock knows; default the ``participant_name`` parameter,
+        which defaults to the node's name.
+
+    Ticks repeated by the clock (a resend) are not passed on; if the tick had been acknowledged
+    the acknowledgement is sent again. A tick older than the last one (a restarted clock) is
+    refused with an error naming both times; the node's state is never taken backwards.
+
+    Fault injection, on any participant (tests): ``fault_slowdown_s`` sleeps that long before
+    each acknowledgement; ``fault_stall_at_s`` stops acknowledging from that sim time on;
+    ``fault_crash_at_s`` ends the process with exit code 7 at that sim time.
+    """
+
+    def __init__(self, node: Node, on_tick: Callable[[int], bool],
+                 name: str | None = None) -> None:
+        from gnc_msgs.msg import TickAck
+        from rosgraph_msgs.msg import Clock
+        self.node = node
+        self.on_tick = on_tick
+        declared = declare(node, 'participant_name', node.get_name(),
+                           'Name this node acknowledges ticks under (as listed in the sim '
+                           "clock's participants)")
+        self.name = name or declared
+        if not isinstance(self.name, str) or not self.name:
+            raise ParameterError('participant_name', f'must be a non-empty string, got '
+                                                     f'{self.name!r}')
+        self.fault_slowdown_s = number('fault_slowdown_s', declare(
+            node, 'fault_slowdown_s', 0.0,
+            'Fault injection: wall seconds to sleep before each acknowledgement [s]'),
+            minimum=0.0)
+        self.fault_stall_at_ns = _fault_time_ns('fault_stall_at_s', declare(
+            node, 'fault_stall_at_s', -1.0,
+            'Fault injection: stop acknowledging from this sim time on [s]; negative = off'))
+        self.fault_crash_at_ns = _fault_time_ns('fault_crash_at_s', declare(
+            node, 'fault_crash_at_s', -1.0,
+            'Fault injection: exit with code 7 at this sim time [s]; negative = off'))
+        self.last_tick_ns: int | None = None   # newest tick passed to on_tick
+        self.pending_ns: int | None = None     # that tick, while not yet acknowledged
+        self.acked_ns: int | None = None       # newest tick acknowledged
+        self.ticks = 0
+        self.refused = 0                       # ticks refused (clock went backwards)
+        self._refusing = False                 # in a run of refused ticks (log its first)
+        self._ack = TickAck(participant=self.name)
+        self._warned_overrun = False
+        self._stall_logged = False
+        self._ack_pub = node.create_publisher(TickAck, ACK_TOPIC, ACK_QOS)
+        self._clock_sub = node.create_subscription(Clock, CLOCK_TOPIC, self._on_clock, CLOCK_QOS)
+
+    def _on_clock(self, msg) -> None:
+        stamp = msg.clock
+        t_ns = stamp.sec * NS_PER_S + stamp.nanosec
+        last = self.last_tick_ns
+        if last is not None and t_ns <= last:
+            if t_ns == last:
+                if self.acked_ns == t_ns:
+                    self._send(t_ns)        # a resend: our ack may have been lost
+            else:
+                self._refuse(t_ns, last)
+            return
+        if self.pending_ns is not None:
+            self._overrun(t_ns)
+        if self.fault_crash_at_ns is not None and t_ns >= self.fault_crash_at_ns:
+            self.node.get_logger().error(
+                f'fault injection: crashing at t={format_time(t_ns)} s (exit code '
+                f'{EXIT_FAULT_CRASH})')
+            request_exit(self.node, EXIT_FAULT_CRASH)
+            return
+        self.last_tick_ns = t_ns
+        self.ticks += 1
+        self._refusing = False
+        if self.on_tick(t_ns):
+            self._finish(t_ns)
+        elif self.last_tick_ns == t_ns and self.acked_ns != t_ns:
+            self.pending_ns = t_ns
+
+    def ack(self, t_ns: int) -> bool:
+        """Acknowledge a deferred tick; False (and nothing sent) if ``t_ns`` is not the newest."""
+        if t_ns != self.last_tick_ns:
+            self.node.get_logger().warn(
+                f'ignoring ack({format_time(t_ns)}): the newest tick is '
+                f"{'none' if self.last_tick_ns is None else format_time(self.last_tick_ns)}")
+            return False
+        if self.acked_ns != t_ns:
+            self._finish(t_ns)
+        return True
+
+    def _finish(self, t_ns: int) -> None:
+        self.pending_ns = None
+        if self.fault_stall_at_ns is not None and t_ns >= self.fault_stall_at_ns:
+            if not self._stall_logged:
+                self._stall_logged = True
+                self.node.get_logger().warn(
+                    f'fault injection: not acknowledging ticks from t={format_time(t_ns)} s on')
+            return
+        if self.fault_slowdown_s > 0.0:
+            time.sleep(self.fault_slowdown_s)   # deliberate: a slow participant
+        self.acked_ns = t_ns
+        self._send(t_ns)
+
+    def _send(self, t_ns: int) -> None:
+        stamp = self._ack.stamp
+        stamp.sec, stamp.nanosec = divmod(t_ns, NS_PER_S)
+        self._ack_pub.publish(self._ack)
+
+    def _refuse(self, t_ns: int, last: int) -> None:
+        self.refused += 1
+        first, self._refusing = not self._refusing, True
+        if first or self.refused % 100 == 0:
+            self.node.get_logger().error(
+                f'clock jumped backwards from t={format_time(last)} s to t={format_time(t_ns)} s'
+                f' (a restarted clock?): refusing it; this node stays at t={format_time(last)} s'
+                f' and ignores ticks until the clock passes it ({self.refused} refused)')
+
+    def _overrun(self, t_ns: int) -> None:
+        if not self._warned_overrun:
+            self._warned_overrun = True
+            self.node.get_logger().warn(
+                f'tick t={format_time(t_ns)} s arrived before t={format_time(self.pending_ns)} s'
+                ' was acknowledged: the clock is not waiting for this node (paced or fast mode,'
+                f" or '{self.name}' is not among its participants)")
+        self.pending_ns = None
+
+
+def _fault_time_ns(name: str, value: Any) -> int | None:
+    seconds = number(name, value)
+    return None if seconds < 0.0 else round(seconds * NS_PER_S)
+
+
+# -- the shell of a node process -----------------------------------------------------------
+
+EXECUTOR_ENV = 'GNC_EXECUTOR'   # 'events' (default) or 'single' (rclpy's SingleThreadedExecutor)
+SPIN_TIMEOUT_S = 0.5            # longest wait of one executor turn (exits are checked between)
+
+
+def make_executor(context=None, kind: str | None = None):
+    """rclpy's EventsExecutor (C++, several times faster here) or its SingleThreadedExecutor.
+
+    The EventsExecutor of rclpy 7.1 busy-hangs in ``spin()`` and ``spin_once()`` without a
+    timeout; ``spin_node`` therefore always passes one.
+    """
+    kind = kind or os.environ.get(EXECUTOR_ENV, 'events')
+    if kind == 'events':
+        from rclpy.experimental import EventsExecutor
+        return EventsExecutor(context=context)
+    if kind == 'single':
+        from rclpy.executors import SingleThreadedExecutor
+        return SingleThreadedExecutor(context=context)
+    raise ValueError(f"{EXECUTOR_ENV}={kind!r}: expected 'events' or 'single'")
+
+
+def spin_node(node: Node, executor=None, interrupted_code: int = EXIT_OK) -> int:
+    """Spin ``node`` until it calls ``request_exit`` or the process is interrupted; exit code."""
+    import rclpy
+    from rclpy.executors import ExternalShutdownException
+    from rclpy.task import Future
+    executor = executor or make_executor(node.context)
+    executor.add_node(node)
+    done = Future()
+    node._gnc_exit_future = done
+    try:
+        while not done.done() and rclpy.ok(context=node.context):
+            executor.spin_until_future_complete(done, timeout_sec=SPIN_TIMEOUT_S)
+    except SystemExit as exc:
+        return exc.code if isinstance(exc.code, int) else EXIT_ERROR
+    except (KeyboardInterrupt, ExternalShutdownException):
+        return interrupted_code
+    return done.result() if done.done() else interrupted_code
+
+
+def run_node(node_class: type, args: Iterable[str] | None = None,
+             interrupted_code: int = EXIT_OK) -> None:
+    """``main`` of a node process: init, build ``node_class()``, spin, exit with its code.
+
+    A ``ParameterError`` (or the clock's ``ConfigError``) at construction is printed as
+    ``<node>: error: parameter 'x': ...`` and exits 2.
+    """
+    import rclpy
+    rclpy.init(args=args)
+    node = None
+    code = EXIT_ERROR
+    try:
+        try:
+            node = node_class()
+        except ValueError as exc:
+            if not hasattr(exc, 'parameter'):
+                raise
+            name = _node_name(node_class, sys.argv if args is None else list(args))
+            print(f'{name}: error: {exc}', file=sys.stderr, flush=True)
+            code = EXIT_BAD_PARAMETER
+        else:
+            code = spin_node(node, interrupted_code=interrupted_code)
+    except KeyboardInterrupt:
+        code = interrupted_code
+    finally:
+        if node is not None:
+            node.destroy_node()
+        rclpy.try_shutdown()
+    sys.exit(code)
+
+
+def _node_name(node_class: type, argv: list[str]) -> str:
+    """The node's name as remapped on the command line (``-r __node:=x``), else its default."""
+    for arg in reversed(argv):
+        for prefix in ('__node:=', '__name:='):
+            if arg.startswith(prefix):
+                return arg[len(prefix):]
+    return getattr(node_class, 'DEFAULT_NAME', node_class.__name__)

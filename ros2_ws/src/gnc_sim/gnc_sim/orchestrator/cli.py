@@ -1,0 +1,87 @@
+"""Command line: ``./gnc run [SCENARIO] [--out DIR] [--seed N] [--in-process]`` and friends.
+
+Exit codes: 0 ok; 1 the run failed (results.json names the culprit); 2 bad scenario or usage
+(nothing was started); 130 / 143 interrupted by SIGINT / SIGTERM.
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+
+from .rundir import RunDirError
+from .scenario import ScenarioError, load_scenario, scenarios_dir
+
+USAGE_ERROR = 2
+
+
+def parser() -> argparse.ArgumentParser:
+    top = argparse.ArgumentParser(prog='gnc', description='Launch-free orchestrator of the GNC '
+                                  'simulation: runs a scenario through its node graph.')
+    verbs = top.add_subparsers(dest='verb', required=True, metavar='{run,check,list}')
+    run = verbs.add_parser('run', help='run a scenario', description='Run a scenario: each node '
+                           'as its own process (as ros2 run starts it), in a ROS domain of its '
+                           'own; writes results.json, one CSV per recorded topic and the logs.')
+    run.add_argument('scenario', nargs='?', default='demo',
+                     help='scenario name (scenarios/<name>.yaml) or path (default: demo)')
+    run.add_argument('--out', metavar='DIR', help='output folder, must not exist or be empty '
+                     '(default: runs/<scenario>-<UTC timestamp>)')
+    run.add_argument('--seed', type=int, metavar='N', help="seed for every node's random "
+                     "streams (overrides the scenario's)")
+    run.add_argument('--in-process', action='store_true',
+                     help='all nodes in this one process on one executor (same numbers)')
+    run.add_argument('--no-progress', action='store_true', help='no progress lines on stderr')
+    check = verbs.add_parser('check', help='validate a scenario without starting anything')
+    check.add_argument('scenario', nargs='?', default='demo')
+    check.add_argument('--in-process', action='store_true',
+                       help='also check that every node can be built in-process')
+    verbs.add_parser('list', help='list the scenarios in scenarios/')
+    return top
+
+
+def main(argv: list[str] | None = None) -> int:
+    args = parser().parse_args(argv)
+    try:
+        if args.verb == 'list':
+            return _list()
+        if args.verb == 'check':
+            return _check(args)
+        return _run(args)
+    except (ScenarioError, RunDirError) as exc:
+        print(f'gnc {args.verb}: error: {exc}', file=sys.stderr)
+        return USAGE_ERROR
+
+
+def _list() -> int:
+    for path in sorted(scenarios_dir().glob('*.yaml')):
+        try:
+            description = load_scenario(path).description
+        except ScenarioError as exc:
+            description = f'(invalid: {exc})'
+        print(f'{path.stem:20s} {description}')
+    return 0
+
+
+def _check(args) -> int:
+    spec = load_scenario(args.scenario, in_process=args.in_process)
+    print(f"scenario '{spec.name}' ({spec.path}) is valid: nodes "
+          f"{', '.join(n.name for n in spec.nodes)}; mode {spec.clock.mode}; "
+          f'{spec.clock.ticks} ticks of {spec.clock.step_s} s')
+    return 0
+
+
+def _run(args) -> int:
+    from . import results
+    from .run import run_scenario
+    result = run_scenario(args.scenario, out=args.out, seed=args.seed,
+                          in_process=args.in_process, progress=not args.no_progress)
+    for warning in result.results.get('warnings', []):
+        print(f'warning: {warning}', file=sys.stderr)
+    print(results.summary(result.results), file=sys.stderr)
+    failure = result.results.get('failure')
+    if failure and failure.get('log_tail'):
+        print(f"last lines of {failure['log']}:", file=sys.stderr)
+        for line in failure['log_tail']:
+            print(f'  | {line}', file=sys.stderr)
+    print(f"results: {result.run_dir / 'results.json'}")
+    return result.exit_code

@@ -1,0 +1,477 @@
+"""One run of a scenario: start the graph, watch it, stop it, write the results (the ROS shell).
+
+Order of a run: validate (before anything exists) -> lease a ROS domain -> create the output
+folder -> start the recorder and every node, the clock paused -> wait until every recorded topic
+is connected to its publishers and the clock's resume service is there -> resume the clock ->
+watch (progress, exits, clock status, stalls) -> drain the recorder -> stop every node ->
+figures -> results.json.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import datetime as dt
+import os
+import signal
+import sys
+import threading
+import time
+import traceback
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any, Iterator, TextIO
+
+from gnc_sim.domain import DomainLease, acquire_domain
+
+from . import results as results_mod
+from . import rundir, supervise
+from .progress import Progress
+from .recorder import Recorder
+from .scenario import (RECORDER_NAME, STALL_MARGIN_S, ClockSpec, Scenario, ScenarioError,
+                       figures_function, load_scenario)
+from .supervise import Observation, Outcome
+
+# Types of the clock's own topics (known before the clock starts, so they can be recorded).
+CLOCK_TOPIC_TYPES = {'/clock': 'rosgraph_msgs/msg/Clock',
+                     '/clock/status': 'gnc_msgs/msg/ClockStatus',
+                     '/clock/ack': 'gnc_msgs/msg/TickAck'}
+RESUME_SERVICE = '/clock/resume'
+LOOP_SPIN_S = 0.05           # longest wait of one executor turn [s]
+CHECK_INTERVAL_S = 0.1       # how often exits, status and stalls are checked [s]
+FLUSH_INTERVAL_S = 0.5       # how often the CSVs are flushed [s]
+DRAIN_QUIET_S = 0.3          # after the end, stop once no message came for this long [s]
+DRAIN_MAX_S = 5.0            # longest drain, and wait for the clock to exit [s]
+STATUS_GRACE_S = 1.0         # after the clock exits, wait this long for its last status [s]
+
+
+@dataclass
+class RunResult:
+    """What ``run_scenario`` returns: the folder, results.json's content and the exit code."""
+
+    run_dir: Path
+    results: dict[str, Any]
+    exit_code: int
+
+    @property
+    def status(self) -> str:
+        return self.results['status']
+
+    @property
+    def ok(self) -> bool:
+        return self.status == 'ok'
+
+
+def run_scenario(scenario: str | os.PathLike | Scenario = 'demo',
+                 out: str | os.PathLike | None = None, seed: int | None = None,
+                 in_process: bool = False, progress: bool = True,
+                 stream: TextIO | None = None) -> RunResult:
+    """Run a scenario (name, path or loaded Scenario); raises ScenarioError before any start.
+
+    :param out: output folder (must not exist or be empty); default runs/<name>-<UTC stamp>.
+    :param seed: overrides the scenario's seed for every node.
+    :param in_process: all nodes in this process on one executor instead of one process each.
+    :param progress: print progress (sim time, ticks/s, ETA) to ``stream`` (default stderr).
+    """
+    spec = scenario if isinstance(scenario, Scenario) else load_scenario(
+        scenario, seed=seed, in_process=in_process)
+    out_dir = Path(out) if out is not None else rundir.default_run_dir(spec)
+    rundir.check_out_dir(out_dir)
+    stream = stream or sys.stderr
+    with acquire_domain() as lease, _run_environment(lease), _signals() as interrupts:
+        params = rundir.create(spec, out_dir)
+        if (out_dir / 'fastdds.xml').exists():
+            os.environ[rundir.PROFILES_ENV] = str(out_dir / 'fastdds.xml')
+        if in_process:
+            return _run_in_process(spec, out_dir, params, lease, interrupts, stream, progress)
+        from .hosts import ProcessHost
+        run = _Run(spec, out_dir, params, lease, ProcessHost, interrupts,
+                   Progress(spec.clock.end_s, stream=stream, enabled=progress))
+        return run.execute()
+
+
+def _run_in_process(spec: Scenario, out_dir: Path, params: dict[str, Path], lease: DomainLease,
+                    interrupts: '_Interrupts', stream: TextIO, progress: bool) -> RunResult:
+    """All nodes here; fds 1 and 2 go to the combined log, progress to a copy of ``stream``."""
+    from .inprocess import COMBINED_LOG, InProcessHost, captured_output, split_log
+    with _unredirected(stream) as progress_stream:
+        with captured_output(out_dir / 'logs' / COMBINED_LOG):
+            run = _Run(spec, out_dir, params, lease, InProcessHost, interrupts,
+                       Progress(spec.clock.end_s, stream=progress_stream, enabled=progress))
+            result = run.execute()
+    split_log(out_dir / 'logs' / COMBINED_LOG, out_dir, [n.name for n in spec.nodes])
+    return result
+
+
+@contextlib.contextmanager
+def _unredirected(stream: TextIO) -> Iterator[TextIO]:
+    """A stream that still reaches the terminal after fds 1 and 2 are redirected."""
+    try:
+        fd = stream.fileno()
+    except (AttributeError, OSError, ValueError):
+        yield stream
+        return
+    if fd not in (1, 2):
+        yield stream
+        return
+    stream.flush()
+    copy = os.fdopen(os.dup(fd), 'w', buffering=1)
+    try:
+        yield copy
+    finally:
+        copy.close()
+
+
+@contextlib.contextmanager
+def _run_environment(lease: DomainLease) -> Iterator[None]:
+    """This process's environment gets the run's domain while the run lasts (for rclpy.init)."""
+    saved = dict(os.environ)
+    os.environ.clear()
+    os.environ.update(lease.env(saved))
+    try:
+        yield
+    finally:
+        os.environ.clear()
+        os.environ.update(saved)
+
+
+class _Interrupts:
+    """The name of the first SIGINT / SIGTERM received, if any."""
+
+    def __init__(self) -> None:
+        self.received: str | None = None
+
+    def handler(self, signum, _frame) -> None:
+        self.received = self.received or signal.Signals(signum).name
+
+
+@contextlib.contextmanager
+def _signals() -> Iterator[_Interrupts]:
+    """SIGINT and SIGTERM set a flag the loop checks (main thread only; else left alone)."""
+    interrupts = _Interrupts()
+    if threading.current_thread() is not threading.main_thread():
+        yield interrupts
+        return
+    saved = {s: signal.signal(s, interrupts.handler) for s in (signal.SIGINT, signal.SIGTERM)}
+    try:
+        yield interrupts
+    finally:
+        for signum, previous in saved.items():
+            signal.signal(signum, previous)
+
+
+class _Run:
+    """The state of one run between start and results.json."""
+
+    def __init__(self, spec: Scenario, out: Path, params: dict[str, Path], lease: DomainLease,
+                 host_type, interrupts: _Interrupts, progress: Progress) -> None:
+        self.spec = spec
+        self.out = out
+        self.params = params
+        self.interrupts = interrupts
+        self.progress = progress
+        self.started_monotonic = time.monotonic()
+        self.facts = results_mod.RunFacts(run_dir=out, domain_id=lease.domain_id,
+                                          in_process=host_type.IN_PROCESS,
+                                          started_utc=dt.datetime.now(dt.timezone.utc))
+        self.host_type = host_type
+        self.clock_started: float | None = None
+        self.clock_exit_seen: float | None = None
+
+    # -- the whole run --------------------------------------------------------------------
+
+    def execute(self) -> RunResult:
+        import rclpy
+        from rclpy.context import Context
+        from rclpy.signals import SignalHandlerOptions
+        context = Context()
+        rclpy.init(context=context, domain_id=int(os.environ['ROS_DOMAIN_ID']),
+                   signal_handler_options=SignalHandlerOptions.NO)
+        from gnc_sim.lockstep import make_executor
+        executor = make_executor(context)
+        recorder = host = None
+        try:
+            recorder = self._recorder(context)
+            if recorder is None:
+                return self._finish(Outcome(False, RECORDER_NAME, self._recorder_error,
+                                            supervise.NODE_EXIT), None, None)
+            executor.add_node(recorder.node)
+            host = self.host_type(self.spec, self.out, self.params, context, executor)
+            outcome = self._supervise(recorder, host)
+        except Exception as exc:  # noqa: BLE001 - a bug must still stop nodes and leave results
+            outcome = Outcome(False, 'orchestrator', f'orchestrator error: {exc!r}',
+                              supervise.NODE_ERROR)
+            traceback.print_exc()
+        finally:
+            self._stop(host, recorder)
+            executor.shutdown(timeout_sec=1.0)
+            context.try_shutdown()
+        return self._finish(outcome, recorder, host)
+
+    def _recorder(self, context) -> Recorder | None:
+        """The recorder node; None (and ``_recorder_error``) for a bad parameter of it."""
+        try:
+            return Recorder(context, self.params[RECORDER_NAME], self.out,
+                            lockstep=self.spec.clock.mode == 'lockstep')
+        except ValueError as exc:
+            if not hasattr(exc, 'parameter'):
+                raise
+            self._recorder_error = f"node '{RECORDER_NAME}' failed at start-up: {exc}"
+            return None
+
+    def _supervise(self, recorder: Recorder, host) -> Outcome:
+        outcome = self._start_graph(recorder, host)
+        if outcome is None:
+            outcome = self._watch(recorder, host)
+        if outcome.ok:
+            self._drain(recorder, host)
+        return outcome
+
+    # -- start-up ---------------------------------------------------------------------------
+
+    def _start_graph(self, recorder: Recorder, host) -> Outcome | None:
+        """Start every node (the clock paused), wait until the recording is ready, resume the
+        clock; an Outcome on failure. Starting all at once lets discovery run in parallel."""
+        from std_srvs.srv import Trigger
+        failed = host.start([n.name for n in self.spec.nodes])
+        if failed:
+            return failed
+        deadline = time.monotonic() + self.spec.startup_timeout_s
+        pending = {s.topic: s for s in self.spec.record}
+        resume = recorder.node.create_client(Trigger, RESUME_SERVICE)
+        while True:
+            self._resolve_topics(recorder, pending)
+            missing = self._not_ready(recorder, pending)
+            if not resume.service_is_ready():
+                missing.append((self.spec.clock.node, f"the clock's {RESUME_SERVICE} service "
+                                'is not available'))
+            if not missing and pending:
+                self._resolve_topics(recorder, pending, final=True)
+                continue
+            if not missing:
+                break
+            outcome = self._startup_problem(host, missing, deadline)
+            if outcome is not None:
+                return outcome
+            host.spin_once(LOOP_SPIN_S)
+        self.clock_started = time.monotonic()
+        if self.spec.clock.start_paused:
+            return None                   # the scenario asks for a paused start: a person resumes
+        return self._resume(resume, host, deadline)
+
+    def _resume(self, client, host, deadline: float) -> Outcome | None:
+        """Call the clock's resume service (from this loop, never inside a callback)."""
+        from std_srvs.srv import Trigger
+        future = client.call_async(Trigger.Request())
+        clock = self.spec.clock.node
+        while not future.done():
+            outcome = self._startup_problem(host, [(clock, f'{RESUME_SERVICE} did not answer')],
+                                            deadline)
+            if outcome is not None:
+                return outcome
+            host.spin_once(LOOP_SPIN_S)
+        response = future.result()
+        self.clock_started = time.monotonic()
+        if not response.success:
+            return Outcome(False, clock, f'the clock refused to resume: {response.message}',
+                           supervise.STARTUP, clock)
+        return None
+
+    def _resolve_topics(self, recorder: Recorder, pending: dict, final: bool = False) -> None:
+        """Subscribe the recorder to each pending topic whose publishers are in the graph.
+
+        A topic of unknown type waits for its publishers (its type is theirs). A topic of known
+        type (given in scenario.record, or one of the clock's) is subscribed when its publishers
+        are seen, or at the latest (``final``) when everything else is ready.
+        """
+        for topic, spec in list(pending.items()):
+            publishers = recorder.publishers(topic)
+            type_name = spec.type or CLOCK_TOPIC_TYPES.get(topic)
+            if type_name is None:
+                types = {t for t, _ in publishers}
+                type_name = types.pop() if len(types) == 1 else None
+            elif not (publishers or final):
+                type_name = None
+            if type_name:
+                durable = bool(publishers) and all(d for _, d in publishers)
+                recorder.subscribe(spec, type_name, durable)
+                del pending[topic]
+
+    def _not_ready(self, recorder: Recorder, pending: dict) -> list[tuple[str, str]]:
+        """(culprit, what) still missing before the clock may start; empty when ready.
+
+        Node names are not waited for: they reach the graph seconds after the nodes' topics do
+        (Fast DDS), and the clock itself waits for its participants' first acknowledgements.
+        """
+        untyped = [t for t, spec in pending.items()
+                   if spec.type is None and t not in CLOCK_TOPIC_TYPES]
+        missing = [(t, f"recorded topic '{t}' has no publisher (so its type is unknown; give it "
+                    f'in scenario.record as {{topic: {t}, type: pkg/msg/Type}})') for t in untyped]
+        for topic in recorder.sinks:
+            if topic in CLOCK_TOPIC_TYPES:
+                continue
+            publishers = len(recorder.publishers(topic))
+            if publishers and recorder.matched.get(topic, 0) < publishers:
+                missing.append((topic, f"recorded topic '{topic}' is not connected to its "
+                                'publishers'))
+        return missing
+
+    def _startup_problem(self, host, missing: list[tuple[str, str]],
+                         deadline: float) -> Outcome | None:
+        outcome = self._early_exit(host) or self._interrupted()
+        if outcome is None and time.monotonic() > deadline:
+            culprit = missing[0][0]
+            outcome = Outcome(False, culprit, f'start-up did not complete within '
+                              f'{self.spec.startup_timeout_s:.1f} s: '
+                              + '; '.join(m for _, m in missing), supervise.STARTUP,
+                              culprit if culprit in self.params else None)
+        return outcome
+
+    def _early_exit(self, host) -> Outcome | None:
+        exits = [(name, how) for name, how, _ in host.exits()]
+        if not exits:
+            return None
+        return supervise.verdict(Observation(now=time.monotonic(), clock=self.spec.clock.node,
+                                             sim_time_s=None, exits=exits))
+
+    def _interrupted(self) -> Outcome | None:
+        if not self.interrupts.received:
+            return None
+        return supervise.verdict(Observation(now=time.monotonic(), clock=self.spec.clock.node,
+                                             sim_time_s=None,
+                                             interrupted=self.interrupts.received))
+
+    # -- the run itself ---------------------------------------------------------------------
+
+    def _watch(self, recorder: Recorder, host) -> Outcome:
+        next_check = next_flush = 0.0
+        while True:
+            host.spin_once(LOOP_SPIN_S)
+            now = time.monotonic()
+            if now < next_check:
+                continue
+            next_check = now + CHECK_INTERVAL_S
+            self.progress.update(_sim_s(recorder), _ticks(recorder), now)
+            if now >= next_flush:
+                recorder.flush()
+                next_flush = now + FLUSH_INTERVAL_S
+            outcome = supervise.verdict(self._observe(recorder, host, now))
+            if outcome is not None:
+                return outcome
+
+    def _observe(self, recorder: Recorder, host, now: float) -> Observation:
+        clock = self.spec.clock.node
+        clock_code = host.exit_code(clock)
+        ended = clock_code == 0 or bool((recorder.status or {}).get('finished'))
+        exits = [(name, how) for name, how, code in host.exits()
+                 if name != clock and not (ended and code == 0)]
+        if clock_code is not None and self.clock_exit_seen is None:
+            self.clock_exit_seen = now
+        return Observation(
+            now=now, clock=clock, sim_time_s=_sim_s(recorder), exits=exits,
+            clock_exit=host.describe(clock), clock_exit_code=clock_code,
+            status=recorder.status, interrupted=self.interrupts.received,
+            last_progress=recorder.last_tick_monotonic or self.clock_started or now,
+            stall_timeout_s=self._stall_timeout(recorder),
+            status_grace_over=self.clock_exit_seen is None
+            or now - self.clock_exit_seen > STATUS_GRACE_S,
+            status_age_s=None if recorder.status_monotonic is None
+            else now - recorder.status_monotonic)
+
+    def _stall_timeout(self, recorder: Recorder) -> float:
+        """Until tick 1 the clock may wait its own start-up timeout (participants starting)."""
+        if recorder.ticks_seen <= 1:
+            return max(self.spec.startup_timeout_s, self.spec.stall_timeout_s,
+                       self.spec.clock.startup_timeout_s + STALL_MARGIN_S)
+        return self.spec.stall_timeout_s
+
+    def _drain(self, recorder: Recorder, host) -> None:
+        """After the last tick: take in what is still in flight, then end the other nodes while
+        the clock exits by itself (it lingers until its last messages are acknowledged)."""
+        clock = self.spec.clock.node
+        end = time.monotonic() + DRAIN_MAX_S
+        quiet_since = time.monotonic()
+        while time.monotonic() - quiet_since < DRAIN_QUIET_S and time.monotonic() < end:
+            host.spin_once(0.02)
+            quiet_since = max(quiet_since, recorder.last_message_monotonic)
+        host.interrupt([n.name for n in self.spec.nodes if n.name != clock])
+        while host.exit_code(clock) is None and time.monotonic() < end:
+            host.spin_once(0.02)
+
+    # -- the end ----------------------------------------------------------------------------
+
+    def _stop(self, host, recorder: Recorder | None) -> None:
+        if host is not None:
+            host.stop()
+        if recorder is not None:
+            recorder.flush()
+
+    def _finish(self, outcome: Outcome, recorder: Recorder | None, host) -> RunResult:
+        facts = self.facts
+        facts.finished_utc = dt.datetime.now(dt.timezone.utc)
+        facts.wall_time_s = time.monotonic() - self.started_monotonic
+        facts.phases_s = self._phases(recorder)
+        if recorder is not None:
+            self._tick_facts(recorder)
+            facts.records = {t: {'type': recorder.types[t], 'csv': s.path.name,
+                                 'rows': len(s.rows), 'durability': recorder.durability[t]}
+                             for t, s in recorder.sinks.items()}
+            facts.warnings = recorder.warnings()
+        if host is not None:
+            facts.nodes = host.node_records()
+        if outcome.ok and self.spec.figures and recorder is not None:
+            outcome = self._figures(recorder, outcome)
+        if not outcome.ok and outcome.log_node and host is not None:
+            facts.log_tail = host.log_tail(outcome.log_node)
+        if recorder is not None:
+            recorder.close()
+        self.progress.finish()
+        code = supervise.exit_code(outcome)
+        document = results_mod.build(self.spec, facts, outcome, code)
+        results_mod.write(self.out / 'results.json', document)
+        return RunResult(run_dir=self.out, results=document, exit_code=code)
+
+    def _tick_facts(self, recorder: Recorder) -> None:
+        self.facts.sim_time_s = _sim_s(recorder)
+        self.facts.ticks = _ticks(recorder)
+        if recorder.first_tick_monotonic and recorder.last_tick_monotonic:
+            span = recorder.last_tick_monotonic - recorder.first_tick_monotonic
+            self.facts.ticking_wall_s = span if span > 0 else None
+
+    def _phases(self, recorder: Recorder | None) -> dict[str, float | None]:
+        """Wall seconds of start-up (to the clock's resume), ticking and shutting down."""
+        now, start = time.monotonic(), self.started_monotonic
+        first = recorder.first_tick_monotonic if recorder else None
+        last = recorder.last_tick_monotonic if recorder else None
+        return {'startup': None if self.clock_started is None else self.clock_started - start,
+                'ticking': None if first is None else last - first,
+                'shutdown': None if last is None else now - last}
+
+    def _figures(self, recorder: Recorder, outcome: Outcome) -> Outcome:
+        try:
+            figures = figures_function(self.spec.figures)(self.out, recorder.records())
+            if not isinstance(figures, dict):
+                raise TypeError(f'returned {type(figures).__name__}, not a dict')
+            self.facts.figures = figures
+            return outcome
+        except (Exception, ScenarioError) as exc:  # noqa: BLE001 - reported, not raised
+            traceback.print_exc()
+            return Outcome(False, 'scenario.figures', f"figures '{self.spec.figures}' failed: "
+                           f'{exc!r}', supervise.FIGURES)
+
+
+def _sim_s(recorder: Recorder) -> float | None:
+    """Sim time reached [s]: the newest tick the recorder saw or the clock reported."""
+    seen = recorder.last_tick_ns
+    stamp = (recorder.status or {}).get('stamp')
+    if recorder.status and recorder.status.get('ticks'):
+        reported = int(stamp['sec']) * 1_000_000_000 + int(stamp['nanosec'])
+        seen = reported if seen is None else max(seen, reported)
+    return None if seen is None else seen / 1e9
+
+
+def _ticks(recorder: Recorder) -> int:
+    """Ticks published: the clock's count, at least the ticks the recorder saw."""
+    return max(int((recorder.status or {}).get('ticks') or 0), recorder.ticks_seen)
+
+
+__all__ = ['RunResult', 'run_scenario', 'ClockSpec']

@@ -1,0 +1,97 @@
+"""The run's output folder: created only once the scenario is valid (no rclpy).
+
+Layout (docs/results.md)::
+
+    <run>/results.json          the outcome (written at the end, also on failure)
+    <run>/scenario.yaml         the scenario as run (seed applied)
+    <run>/params/<node>.yaml    each node's params file (its own section, use_sim_time, seed)
+    <run>/<topic>.csv           one per recorded topic ('/demo/x' -> demo__x.csv)
+    <run>/logs/<node>.log       each node's stdout and stderr
+    <run>/logs/ros/             ROS_LOG_DIR of every node
+    <run>/fastdds.xml           Fast DDS discovery profile of the run (unless one is set already)
+"""
+
+from __future__ import annotations
+
+import datetime as dt
+import os
+from pathlib import Path
+
+import yaml
+
+from .scenario import RECORDER_NAME, Scenario
+
+
+PROFILES_ENV = 'FASTRTPS_DEFAULT_PROFILES_FILE'
+# Fast DDS's participant announcements are best effort: 5 at 100 ms, then one every 3 s. A node
+# whose first announcements were missed (a loaded machine) was found about 3 s late in 3 of 5
+# runs here; 20 initial announcements and one a second brought start-up to about 1 s every time.
+FASTDDS_PROFILE = """<?xml version="1.0" encoding="UTF-8" ?>
+<!-- Written by the gnc orchestrator: faster, more robust discovery on one host. -->
+<profiles xmlns="http://www.eprosima.com/XMLSchemas/fastRTPS_Profiles">
+  <participant profile_name="gnc_run" is_default_profile="true">
+    <rtps>
+      <builtin>
+        <discovery_config>
+          <leaseAnnouncement><sec>1</sec></leaseAnnouncement>
+          <initialAnnouncements>
+            <count>20</count>
+            <period><nanosec>100000000</nanosec></period>
+          </initialAnnouncements>
+        </discovery_config>
+      </builtin>
+    </rtps>
+  </participant>
+</profiles>
+"""
+
+
+class RunDirError(ValueError):
+    """The output folder cannot be used (names the --out value)."""
+
+
+def utc_stamp(now: dt.datetime | None = None) -> str:
+    """'20261212T055700Z' (UTC, second resolution)."""
+    now = now or dt.datetime.now(dt.timezone.utc)
+    return now.strftime('%Y%m%dT%H%M%SZ')
+
+
+def default_run_dir(scenario: Scenario, root: Path | None = None) -> Path:
+    """``$GNC_ROOT/runs/<scenario>-<UTC timestamp>``, with a suffix if that exists already."""
+    base = Path(root or os.environ.get('GNC_ROOT') or Path.cwd()) / 'runs'
+    stem = f'{scenario.name}-{utc_stamp()}'
+    candidate, n = base / stem, 1
+    while candidate.exists():
+        n += 1
+        candidate = base / f'{stem}-{n}'
+    return candidate
+
+
+def check_out_dir(out: Path) -> None:
+    """An --out folder must not exist yet or be empty (a run never overwrites another)."""
+    if out.exists() and (not out.is_dir() or any(out.iterdir())):
+        raise RunDirError(f"--out {out}: exists and is not an empty folder (a run never "
+                          'overwrites another; choose a new folder)')
+
+
+def create(scenario: Scenario, out: Path) -> dict[str, Path]:
+    """Make the folder, write scenario.yaml and params/<node>.yaml; -> {node: params file}."""
+    check_out_dir(out)
+    (out / 'params').mkdir(parents=True, exist_ok=True)
+    (out / 'logs' / 'ros').mkdir(parents=True, exist_ok=True)
+    header = f'# Scenario {scenario.name!r} as run, from {scenario.path}\n'
+    (out / 'scenario.yaml').write_text(header + yaml.safe_dump(scenario.document,
+                                                               sort_keys=False))
+    if not os.environ.get(PROFILES_ENV):
+        (out / 'fastdds.xml').write_text(FASTDDS_PROFILE)
+    files = {}
+    for name in [n.name for n in scenario.nodes] + [RECORDER_NAME]:
+        path = out / 'params' / f'{name}.yaml'
+        document = {name: {'ros__parameters': scenario.node_params(name)}}
+        path.write_text(yaml.safe_dump(document, sort_keys=False))
+        files[name] = path
+    return files
+
+
+def log_path(out: Path, node: str) -> Path:
+    return out / 'logs' / f'{node}.log'

@@ -1,0 +1,335 @@
+"""The sim clock and the lockstep protocol with real processes over DDS (the demo graph).
+
+Every node is its own process, started as ``ros2 run gnc_sim <exe>`` would start it; this test
+process joins the graph with a *probe* node (records states and ClockStatus, calls the services
+and, where asked, is itself the lockstep participant ``recorder``).
+"""
+
+from __future__ import annotations
+
+import signal
+import subprocess
+import time
+from pathlib import Path
+
+import pytest
+from ament_index_python.packages import get_package_prefix
+
+pytestmark = pytest.mark.ros
+
+NS = 1_000_000_000
+STEP_NS = 100_000_000
+PLANT_ARGS = ['initial_rate_radps:=0.3', 'disturbance_torque_std_nm:=1.0e-5', 'seed:=5']
+CONTROLLER_ARGS = ['gain:=1.0e-3', 'dipole_limit_am2:=5.0']
+
+
+def executable(name: str) -> str:
+    return str(Path(get_package_prefix('gnc_sim')) / 'lib' / 'gnc_sim' / name)
+
+
+class Processes:
+    """Node processes of one test, logs in ``tmp_path``; all stopped on exit."""
+
+    def __init__(self, tmp_path: Path, env: dict[str, str]) -> None:
+        self.tmp_path = tmp_path
+        self.env = dict(env, RCUTILS_LOGGING_BUFFERED_STREAM='0')   # logs readable while running
+        self.procs: dict[str, subprocess.Popen] = {}
+
+    def start(self, name: str, exe: str, *params: str) -> subprocess.Popen:
+        args = [executable(exe), '--ros-args', '-r', f'__node:={name.split("#")[0]}',
+                '-p', 'use_sim_time:=true']
+        for param in params:
+            args += ['-p', param]
+        log = open(self.tmp_path / f'{name}.log', 'w')
+        self.procs[name] = subprocess.Popen(args, env=self.env, stdout=log,
+                                            stderr=subprocess.STDOUT)
+        log.close()
+        return self.procs[name]
+
+    def log(self, name: str) -> str:
+        return (self.tmp_path / f'{name}.log').read_text()
+
+    def code(self, name: str) -> int | None:
+        return self.procs[name].poll()
+
+    def __enter__(self) -> 'Processes':
+        return self
+
+    def __exit__(self, *exc) -> None:
+        alive = [p for p in self.procs.values() if p.poll() is None]
+        for proc in alive:
+            proc.send_signal(signal.SIGINT)
+        for proc in alive:
+            try:
+                proc.wait(timeout=5)
+            except subprocess.TimeoutExpired:
+                proc.kill()
+                proc.wait()
+
+
+class Probe:
+    """This process's node in the graph: states and statuses in, services out."""
+
+    def __init__(self, domain_id: int, participant: bool = False) -> None:
+        import rclpy
+        from gnc_msgs.msg import AttitudeState, ClockStatus
+        from gnc_msgs.srv import StepClock
+        from rclpy.context import Context
+        from rclpy.executors import SingleThreadedExecutor
+        from rclpy.node import Node
+        from rosgraph_msgs.msg import Clock
+        from std_srvs.srv import Trigger
+
+        from gnc_sim import lockstep
+        self.context = Context()
+        rclpy.init(context=self.context, domain_id=domain_id)
+        self.node = Node('recorder', context=self.context)
+        self.executor = SingleThreadedExecutor(context=self.context)
+        self.executor.add_node(self.node)
+        self.states: dict[int, tuple] = {}
+        self.status = None
+        self.ticks: list[tuple[int, float]] = []
+        self.node.create_subscription(AttitudeState, '/demo/attitude_state', self._on_state,
+                                      lockstep.DATA_QOS)
+        self.node.create_subscription(ClockStatus, '/clock/status', self._on_status,
+                                      lockstep.STATUS_QOS)
+        self._clock_sub = self.node.create_subscription(Clock, '/clock', self._on_clock,
+                                                        lockstep.CLOCK_QOS)
+        self.clients = {name: self.node.create_client(kind, f'/clock/{name}') for name, kind in
+                        (('pause', Trigger), ('resume', Trigger), ('step', StepClock))}
+        self.participant = lockstep.LockstepParticipant(self.node, self._on_tick) \
+            if participant else None
+
+    def _on_state(self, msg) -> None:
+        t = msg.header.stamp.sec * NS + msg.header.stamp.nanosec
+        q, w = msg.q_orbit_to_body, msg.angular_velocity_body_radps
+        self.states[t] = (q.x, q.y, q.z, q.w, w.x, w.y, w.z)
+        if self.participant is not None and self.participant.pending_ns == t:
+            self.participant.ack(t)
+
+    def _on_tick(self, t_ns: int) -> bool:
+        return t_ns in self.states      # the recorder acks a tick once it has its state
+
+    def _on_status(self, msg) -> None:
+        self.status = msg
+
+    def _on_clock(self, msg) -> None:
+        self.ticks.append((msg.clock.sec * NS + msg.clock.nanosec, time.monotonic()))
+
+    def clock_publishers(self) -> int:
+        return self._clock_sub.get_publisher_count()
+
+    def spin_until(self, predicate, timeout_s: float, what: str) -> None:
+        deadline = time.monotonic() + timeout_s
+        while not predicate():
+            if time.monotonic() > deadline:
+                raise AssertionError(f'timed out after {timeout_s} s waiting for {what}')
+            self.executor.spin_once(timeout_sec=0.02)
+
+    def spin_for(self, seconds: float) -> None:
+        deadline = time.monotonic() + seconds
+        while time.monotonic() < deadline:
+            self.executor.spin_once(timeout_sec=0.02)
+
+    def call(self, service: str, request=None, timeout_s: float = 10.0):
+        client = self.clients[service]
+        self.spin_until(client.service_is_ready, timeout_s, f'/clock/{service}')
+        future = client.call_async(request if request is not None else client.srv_type.Request())
+        self.spin_until(future.done, timeout_s, f'the answer of /clock/{service}')
+        return future.result()
+
+    def close(self) -> None:
+        self.executor.shutdown(timeout_sec=1.0)
+        self.node.destroy_node()
+        self.context.try_shutdown()
+
+
+@pytest.fixture
+def probe_factory(ros_domain):
+    probes = []
+
+    def make(participant: bool = False) -> Probe:
+        probes.append(Probe(ros_domain.domain_id, participant))
+        return probes[-1]
+    yield make
+    for probe in probes:
+        probe.close()
+
+
+def clock_args(end_s: float, participants: str, *more: str) -> list[str]:
+    return ['mode:=lockstep', 'step_s:=0.1', f'end_s:={end_s}',
+            f'participants:=[{participants}]', *more]
+
+
+def run_demo(tmp_path: Path, env, domain_id: int, tag: str, controller=(),
+             end_s: float = 3.0) -> dict[int, tuple]:
+    """The demo graph with a probe as participant 'recorder'; the states it recorded."""
+    probe = Probe(domain_id, participant=True)
+    try:
+        with Processes(tmp_path / tag, env) as procs:
+            procs.tmp_path.mkdir()
+            procs.start('plant', 'demo_plant', *PLANT_ARGS)
+            procs.start('controller', 'demo_controller', *CONTROLLER_ARGS, *controller)
+            clock = procs.start('sim_clock', 'sim_clock',
+                                *clock_args(end_s, 'plant,controller,recorder'))
+            probe.spin_until(lambda: clock.poll() is not None, 60.0, 'the clock to finish')
+            assert clock.returncode == 0, procs.log('sim_clock')
+            probe.spin_until(lambda: probe.status is not None and probe.status.finished, 5.0,
+                             'the final ClockStatus')
+            return dict(probe.states)
+    finally:
+        probe.close()
+
+
+def test_lockstep_gives_identical_numbers_twice_and_with_a_slow_controller(tmp_path, ros_env,
+                                                                           ros_domain):
+    first = run_demo(tmp_path, ros_env, ros_domain.domain_id, 'first')
+    again = run_demo(tmp_path, ros_env, ros_domain.domain_id, 'again')
+    slow = run_demo(tmp_path, ros_env, ros_domain.domain_id, 'slow',
+                    controller=['fault_slowdown_s:=0.02'])
+    assert sorted(first) == [k * STEP_NS for k in range(31)]      # every tick, exact stamps
+    assert again == first
+    assert slow == first
+    rates = [first[t][6] for t in sorted(first)]
+    assert rates[-1] < 0.8 * rates[0]                              # the controller damps
+    assert len(set(rates)) == len(rates)
+
+
+def test_a_stalled_participant_is_named_and_the_clock_exits_3(tmp_path, ros_env,
+                                                               probe_factory):
+    probe = probe_factory()
+    with Processes(tmp_path, ros_env) as procs:
+        procs.start('plant', 'demo_plant', 'fault_stall_at_s:=0.5')
+        procs.start('controller', 'demo_controller')
+        clock = procs.start('sim_clock', 'sim_clock',
+                            *clock_args(3.0, 'plant,controller', 'ack_timeout_s:=2.0'))
+        probe.spin_until(lambda: clock.poll() is not None, 30.0, 'the clock to give up')
+        expected = "participant 'plant' did not acknowledge tick t=0.500000000 s within 2.0 s"
+        assert clock.returncode == 3
+        assert expected in procs.log('sim_clock')
+        probe.spin_until(lambda: probe.status is not None and probe.status.error, 5.0,
+                         'the final ClockStatus')
+        assert probe.status.error == expected and list(probe.status.waiting_for) == ['plant']
+        assert not probe.status.finished and probe.status.ticks == 6
+        assert 'fault injection: not acknowledging ticks from t=0.500000000 s' in \
+            procs.log('plant')
+
+
+def test_a_crashing_participant_exits_7_and_the_clock_names_who_it_waits_for(
+        tmp_path, ros_env, probe_factory):
+    probe = probe_factory()
+    with Processes(tmp_path, ros_env) as procs:
+        plant = procs.start('plant', 'demo_plant', 'fault_crash_at_s:=0.3')
+        procs.start('controller', 'demo_controller')
+        clock = procs.start('sim_clock', 'sim_clock',
+                            *clock_args(3.0, 'plant,controller', 'ack_timeout_s:=2.0'))
+        probe.spin_until(lambda: clock.poll() is not None, 30.0, 'the clock to give up')
+        assert plant.poll() == 7 and clock.returncode == 3
+        # The controller waits for the state the plant never sent: both are named.
+        assert ("participants 'controller', 'plant' did not acknowledge tick "
+                't=0.300000000 s') in procs.log('sim_clock')
+
+
+def test_pause_step_and_resume(tmp_path, ros_env, probe_factory):
+    from gnc_msgs.srv import StepClock
+    probe = probe_factory()
+    with Processes(tmp_path, ros_env) as procs:
+        procs.start('plant', 'demo_plant')
+        procs.start('controller', 'demo_controller', 'fault_slowdown_s:=0.05')
+        clock = procs.start('sim_clock', 'sim_clock',
+                            *clock_args(4.0, 'plant,controller', 'start_paused:=true'))
+        probe.spin_until(lambda: probe.status is not None, 20.0, 'the first ClockStatus')
+        assert probe.status.paused and probe.status.ticks == 0
+        probe.spin_for(0.3)
+        assert probe.states == {}                                  # paused: no tick 0 yet
+
+        answer = probe.call('step', StepClock.Request(ticks=3))
+        assert answer.success and (answer.stamp.sec, answer.stamp.nanosec) == (0, 2 * STEP_NS)
+        probe.spin_until(lambda: len(probe.states) == 3, 20.0, 'three stepped states')
+        probe.spin_for(0.5)
+        assert sorted(probe.states) == [0, STEP_NS, 2 * STEP_NS]   # and no more
+        assert probe.call('pause').message == 'already paused at t=0.200000000 s'
+
+        assert probe.call('resume').success
+        probe.spin_until(lambda: len(probe.states) >= 8, 20.0, 'the run to go on')
+        assert probe.call('pause').success
+        probe.spin_for(0.4)
+        held = len(probe.states)
+        probe.spin_for(0.6)
+        assert len(probe.states) == held and clock.poll() is None  # paused holds
+        assert probe.call('step', StepClock.Request(ticks=2)).success
+        probe.spin_until(lambda: len(probe.states) == held + 2, 20.0, 'two more states')
+        refused = probe.call('resume') and probe.call('step', StepClock.Request(ticks=1))
+        assert not refused.success and 'pause it first' in refused.message
+
+        probe.spin_until(lambda: clock.poll() is not None, 30.0, 'the end of the run')
+        assert clock.returncode == 0
+        assert sorted(probe.states) == [k * STEP_NS for k in range(41)]
+
+
+def test_paced_mode_holds_its_real_time_factor(tmp_path, ros_env, probe_factory):
+    probe = probe_factory()
+    with Processes(tmp_path, ros_env) as procs:
+        clock = procs.start('sim_clock', 'sim_clock', 'mode:=paced', 'step_s:=0.05',
+                            'end_s:=4.0', 'real_time_factor:=4.0', 'start_paused:=true')
+        probe.spin_until(lambda: probe.status is not None and probe.clock_publishers(), 20.0,
+                         'the paused clock')
+        assert probe.call('resume').success
+        probe.spin_until(lambda: clock.poll() is not None, 30.0, 'the paced run to end')
+        assert clock.returncode == 0, procs.log('sim_clock')
+    assert [t for t, _ in probe.ticks] == [k * 50_000_000 for k in range(81)]
+    (t_first, w_first), (t_last, w_last) = probe.ticks[0], probe.ticks[-1]
+    factor = (t_last - t_first) / NS / (w_last - w_first)
+    assert 3.0 < factor < 5.0, f'real-time factor {factor:.2f} instead of 4'
+
+
+def test_fast_mode_runs_to_the_end_without_acks(tmp_path, ros_env, probe_factory):
+    probe = probe_factory()
+    with Processes(tmp_path, ros_env) as procs:
+        clock = procs.start('sim_clock', 'sim_clock', 'mode:=fast', 'step_s:=0.001',
+                            'end_s:=20.0')
+        probe.spin_until(lambda: clock.poll() is not None, 30.0, 'the fast run to end')
+        assert clock.returncode == 0
+        assert 'finished at t=20.000000000 s: 20001 ticks' in procs.log('sim_clock')
+
+
+@pytest.mark.parametrize('exe, params, parameter', [
+    ('sim_clock', ['end_s:=1.0', 'start_s:=1.0', 'participants:=[plant]'], 'end_s'),
+    ('sim_clock', ['end_s:=1.0', 'step_s:=0.0', 'participants:=[plant]'], 'step_s'),
+    ('sim_clock', ['end_s:=1.0', 'step_s:=1.0e-10', 'participants:=[plant]'], 'step_s'),
+    ('sim_clock', ['end_s:=1.0', 'mode:=warp'], 'mode'),
+    ('sim_clock', ['end_s:=1.0'], 'participants'),
+    ('sim_clock', ['end_s:=.nan', 'participants:=[plant]'], 'end_s'),
+    ('sim_clock', ['participants:=[plant]'], 'end_s'),
+    ('demo_plant', ['inertia_kgm2:=0.0'], 'inertia_kgm2'),
+    ('demo_plant', ['field_body_t:=[1.0,2.0]'], 'field_body_t'),
+    ('demo_controller', ['dipole_limit_am2:=-1.0'], 'dipole_limit_am2'),
+    ('demo_controller', ['fault_slowdown_s:=-1.0'], 'fault_slowdown_s'),
+])
+def test_bad_parameters_exit_2_naming_the_parameter(ros_env, exe, params, parameter):
+    args = [executable(exe), '--ros-args'] + [a for p in params for a in ('-p', p)]
+    result = subprocess.run(args, env=ros_env, capture_output=True, text=True, timeout=30)
+    assert result.returncode == 2, result.stdout + result.stderr
+    assert f"parameter '{parameter}'" in result.stderr
+
+
+def test_a_participant_refuses_a_clock_that_jumps_backwards(tmp_path, ros_env,
+                                                             probe_factory):
+    probe = probe_factory()
+    with Processes(tmp_path, ros_env) as procs:
+        procs.start('plant', 'demo_plant')
+        procs.start('controller', 'demo_controller')
+        first = procs.start('sim_clock', 'sim_clock', *clock_args(0.2, 'plant,controller'))
+        probe.spin_until(lambda: first.poll() is not None, 30.0, 'the first clock')
+        assert first.returncode == 0
+        probe.spin_until(lambda: len(probe.states) == 3, 5.0, 'three states')
+        # A restarted clock from 0.1 s: both participants refuse it and it times out.
+        second = procs.start('sim_clock#2', 'sim_clock',
+                             *clock_args(0.5, 'plant,controller', 'start_s:=0.1',
+                                         'ack_timeout_s:=1.0', 'startup_timeout_s:=1.5'))
+        probe.spin_until(lambda: second.poll() is not None, 30.0, 'the second clock')
+        assert second.returncode == 3
+        assert ("clock jumped backwards from t=0.200000000 s to t=0.100000000 s"
+                in procs.log('plant'))
+        probe.spin_for(0.2)
+        assert sorted(probe.states) == [0, STEP_NS, 2 * STEP_NS]   # never integrated back

@@ -1,0 +1,211 @@
+"""Real runs of the orchestrator: the default scenario, determinism, --in-process, failures.
+
+Every run starts real node processes over Fast DDS in a ROS domain of its own. Scenarios other
+than the default are written into tmp_path from the demo one, shortened.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import pytest
+import yaml
+
+pytestmark = pytest.mark.ros
+
+REPO = Path(__file__).resolve().parent.parent
+DEMO = REPO / 'scenarios' / 'demo.yaml'
+TOPICS = {'/demo/attitude_state': 'demo__attitude_state.csv',
+          '/demo/dipole_command': 'demo__dipole_command.csv'}
+
+
+def scenario(tmp_path: Path, end_s: float = 5.0, name: str = 'short', **sections) -> Path:
+    """The demo scenario with another end time; ``sections`` are merged into ros__parameters."""
+    document = yaml.safe_load(DEMO.read_text())
+    document['sim_clock']['ros__parameters']['end_s'] = end_s
+    for node, params in sections.items():
+        document.setdefault(node, {'ros__parameters': {}})['ros__parameters'].update(params)
+    path = tmp_path / f'{name}.yaml'
+    path.write_text(yaml.safe_dump(document, sort_keys=False))
+    return path
+
+
+def orchestrate(args: list[str], env: dict, timeout: float = 120.0):
+    return subprocess.run([sys.executable, '-m', 'gnc_sim.orchestrator', 'run', *args],
+                          env=env, capture_output=True, text=True, timeout=timeout)
+
+
+def results_of(run_dir: Path) -> dict:
+    return json.loads((run_dir / 'results.json').read_text())
+
+
+def assert_no_node_survives(results: dict) -> None:
+    for node in results['nodes']:
+        if node['pid'] is None:
+            continue
+        with pytest.raises(ProcessLookupError):
+            os.kill(node['pid'], 0)
+        assert node['exit_code'] is not None, node
+
+
+def csv_rows(path: Path) -> int:
+    return len(path.read_text().splitlines()) - 1
+
+
+def test_gnc_run_of_the_default_scenario(tmp_path, ros_env):
+    out = tmp_path / 'run'
+    proc = subprocess.run([str(REPO / 'gnc'), 'run', '--out', str(out), '--seed', '5'],
+                          env=ros_env, capture_output=True, text=True, timeout=180)
+    assert proc.returncode == 0, proc.stderr[-3000:]
+    assert proc.stdout.strip().endswith(f"results: {out / 'results.json'}")
+    assert 'run ok: 601 ticks' in proc.stderr and ' ticks/s ' in proc.stderr
+    results = results_of(out)
+    assert results['status'] == 'ok' and results['exit_code'] == 0 and results['seed'] == 5
+    assert results['scenario'] == 'demo' and results['mode'] == 'lockstep'
+    assert results['ticks'] == 601 and results['sim_time_s'] == 60.0
+    assert results['wall_time_s'] > 0 and results['ticks_per_s'] > 0
+    assert isinstance(results['domain_id'], int) and 'failure' not in results
+    assert results['figures'], 'the demo scenario computes figures'
+    assert [n['name'] for n in results['nodes']] == ['sim_clock', 'plant', 'controller']
+    assert results['nodes'][0]['exit_code'] == 0
+    for topic, name in TOPICS.items():
+        assert results['records'][topic]['csv'] == name
+        assert csv_rows(out / name) == results['records'][topic]['rows'] == 601
+    header = (out / TOPICS['/demo/attitude_state']).read_text().splitlines()[0].split(',')
+    assert header[:3] == ['header.stamp.sec', 'header.stamp.nanosec', 'header.frame_id']
+    for node in ['sim_clock', 'plant', 'controller']:
+        assert (out / 'logs' / f'{node}.log').read_text().startswith('$ ')
+        params = yaml.safe_load((out / 'params' / f'{node}.yaml').read_text())
+        assert params[node]['ros__parameters']['use_sim_time'] is True
+        assert params[node]['ros__parameters']['seed'] == 5
+    assert yaml.safe_load((out / 'scenario.yaml').read_text())['scenario']['seed'] == 5
+    assert_no_node_survives(results)
+
+
+def test_same_seed_same_numbers_and_in_process_too(tmp_path, ros_env):
+    path = scenario(tmp_path, end_s=8.0)
+    runs = {'first': [], 'second': [], 'in-process': ['--in-process']}
+    for label, extra in runs.items():
+        proc = orchestrate([str(path), '--out', str(tmp_path / label), '--seed', '3'] + extra,
+                           ros_env)
+        assert proc.returncode == 0, (label, proc.stderr[-3000:])
+    for name in TOPICS.values():
+        first = (tmp_path / 'first' / name).read_bytes()
+        assert csv_rows(tmp_path / 'first' / name) == 81
+        assert (tmp_path / 'second' / name).read_bytes() == first, name
+        assert (tmp_path / 'in-process' / name).read_bytes() == first, name
+    assert results_of(tmp_path / 'in-process')['in_process'] is True
+    assert (tmp_path / 'in-process' / 'logs' / 'plant.log').exists()
+
+
+def test_a_crashed_node_stops_the_run_and_keeps_the_record(tmp_path, ros_env):
+    path = scenario(tmp_path, end_s=30.0, controller={'fault_crash_at_s': 2.0})
+    out = tmp_path / 'run'
+    proc = orchestrate([str(path), '--out', str(out)], ros_env)
+    assert proc.returncode == 1
+    assert "run failed: node 'controller' exited with code 7 at sim time 2." in proc.stderr
+    results = results_of(out)
+    failure = results['failure']
+    assert results['status'] == 'failed' and failure['culprit'] == 'controller'
+    assert failure['kind'] == 'node_exit' and failure['log'] == 'logs/controller.log'
+    assert 2.0 <= results['sim_time_s'] < 3.0
+    assert 15 <= csv_rows(out / TOPICS['/demo/attitude_state']) <= 31
+    assert all(n['stopped_by_orchestrator'] for n in results['nodes'] if n['name'] != 'controller')
+    assert_no_node_survives(results)
+
+
+def test_a_stalled_participant_is_named_by_the_clock_timeout(tmp_path, ros_env):
+    path = scenario(tmp_path, end_s=30.0, controller={'fault_stall_at_s': 1.0},
+                    sim_clock={'ack_timeout_s': 1.0})
+    out = tmp_path / 'run'
+    proc = orchestrate([str(path), '--out', str(out)], ros_env)
+    assert proc.returncode == 1, proc.stderr[-2000:]
+    failure = results_of(out)['failure']
+    assert failure['culprit'] == 'controller' and failure['kind'] == 'ack_timeout', failure
+    assert 'controller' in failure['reason'] and 'acknowledge' in failure['reason']
+    assert "run failed: participant 'controller'" in proc.stderr
+    assert_no_node_survives(results_of(out))
+
+
+def test_a_bad_node_parameter_fails_the_run_naming_the_node(tmp_path, ros_env):
+    path = scenario(tmp_path, plant={'inertia_kgm2': -1.0})
+    out = tmp_path / 'run'
+    proc = orchestrate([str(path), '--out', str(out)], ros_env)
+    assert proc.returncode == 1
+    failure = results_of(out)['failure']
+    assert failure['culprit'] == 'plant' and failure['kind'] == 'node_exit'
+    assert any('inertia_kgm2' in line for line in failure['log_tail']), failure['log_tail']
+    assert_no_node_survives(results_of(out))
+
+
+def test_sigint_stops_every_node_and_keeps_the_record(tmp_path, ros_env):
+    path = scenario(tmp_path, end_s=100000.0)
+    out = tmp_path / 'run'
+    proc = subprocess.Popen([sys.executable, '-m', 'gnc_sim.orchestrator', 'run', str(path),
+                             '--out', str(out), '--no-progress'], env=ros_env,
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    try:
+        csv = out / TOPICS['/demo/attitude_state']
+        deadline = time.monotonic() + 60
+        while not (csv.exists() and csv_rows(csv) > 10) and time.monotonic() < deadline:
+            assert proc.poll() is None, proc.communicate()
+            time.sleep(0.1)
+        proc.send_signal(signal.SIGINT)
+        _, stderr = proc.communicate(timeout=30)
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+            proc.wait()
+    assert proc.returncode == 130, stderr[-2000:]
+    results = results_of(out)
+    assert results['failure']['culprit'] == 'SIGINT' and results['status'] == 'failed'
+    assert 'run failed: interrupted by SIGINT at sim time' in stderr
+    assert csv_rows(csv) == results['records']['/demo/attitude_state']['rows'] > 10
+    assert all(n['stopped_by_orchestrator'] for n in results['nodes'])
+    assert_no_node_survives(results)
+
+
+def pid_of(needle: str) -> int | None:
+    """The pid of the process whose command line contains ``needle`` (None if none)."""
+    for entry in Path('/proc').iterdir():
+        if entry.name.isdigit():
+            try:
+                if needle in (entry / 'cmdline').read_bytes().decode(errors='replace'):
+                    return int(entry.name)
+            except OSError:
+                continue
+    return None
+
+
+def test_a_frozen_clock_is_caught_as_a_stall(tmp_path, ros_env):
+    path = scenario(tmp_path, end_s=100000.0)
+    document = yaml.safe_load(path.read_text())
+    document['scenario']['stall_timeout_s'] = 1.5
+    path.write_text(yaml.safe_dump(document))
+    out = tmp_path / 'run'
+    proc = subprocess.Popen([sys.executable, '-m', 'gnc_sim.orchestrator', 'run', str(path),
+                             '--out', str(out), '--no-progress'], env=ros_env,
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    try:
+        csv = out / TOPICS['/demo/attitude_state']
+        deadline = time.monotonic() + 60
+        while not (csv.exists() and csv_rows(csv) > 10) and time.monotonic() < deadline:
+            time.sleep(0.1)
+        clock_pid = pid_of(str(out / 'params' / 'sim_clock.yaml'))
+        os.kill(clock_pid, signal.SIGSTOP)
+        _, stderr = proc.communicate(timeout=60)
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+            proc.wait()
+    assert proc.returncode == 1, stderr[-2000:]
+    failure = results_of(out)['failure']
+    assert failure['kind'] == 'stall' and failure['culprit'] == 'sim_clock', failure
+    assert 'made no progress for 1.' in failure['reason']
+    assert_no_node_survives(results_of(out))
