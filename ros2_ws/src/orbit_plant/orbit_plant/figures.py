@@ -1,0 +1,102 @@
+"""Figures of the orbit-coast scenario (``scenario.figures: orbit_plant.figures:compute``).
+
+For every recorded ``/<name>/orbit_state`` topic: the published states are compared with an
+independent DOP853 (scipy, rtol 1e-12) Cowell propagation of the first published state to every
+published stamp, with the constant set the plant ran with (``params/orbit_plant.yaml``). Valid for
+a coast (no burns, no disturbance); with the 'paper' truth model the difference is the paper
+plant's modelling error against Cowell. Returns per spacecraft ``max_position_error_m``,
+``max_velocity_error_mps``, ``final_position_error_m``, ``states``, ``duration_s``, and writes
+``orbit_coast_errors.png`` (error vs time) and ``orbit_coast_orbits.png`` (the orbits in ECI x-y).
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Any, Mapping
+
+import numpy as np
+import yaml
+
+from gnc_core.orbit.constants import constants_by_name
+
+from orbit_plant import core
+
+NS_PER_S = 1_000_000_000
+SUFFIX = '/orbit_state'
+
+
+def _plant_params(run_dir: Path, node: str = 'orbit_plant') -> dict[str, Any]:
+    path = Path(run_dir) / 'params' / f'{node}.yaml'
+    if not path.exists():
+        return {}
+    document = yaml.safe_load(path.read_text()) or {}
+    for section in document.values():
+        if isinstance(section, dict) and 'ros__parameters' in section:
+            return section['ros__parameters'] or {}
+    return {}
+
+
+def states_from_rows(rows) -> tuple[np.ndarray, np.ndarray]:
+    """(times [s] (n,), states (n, 6) [m, m/s]) of recorded OrbitState rows, sorted by stamp."""
+    stamped = sorted(((int(r['header.stamp.sec']) * NS_PER_S + int(r['header.stamp.nanosec']), r) for r in rows),
+                     key=lambda item: item[0])
+    keys = [f'position_eci_m.{c}' for c in 'xyz'] + [f'velocity_eci_mps.{c}' for c in 'xyz']
+    times = np.array([t for t, _ in stamped], dtype=float) / NS_PER_S
+    states = np.array([[float(r[k]) for k in keys] for _, r in stamped])
+    return times, states
+
+
+def compute(run_dir, records: Mapping[str, list]) -> dict[str, Any]:
+    run_dir = Path(run_dir)
+    params = _plant_params(run_dir)
+    constants = constants_by_name(str(params.get('constants', 'standard')))
+    figures: dict[str, Any] = {'truth_model': str(params.get('truth_model', 'cowell')),
+                               'constants': constants.name, 'reference': 'DOP853 rtol 1e-12 (scipy)'}
+    series = {}
+    for topic, rows in sorted(records.items()):
+        if not topic.endswith(SUFFIX) or not rows:
+            continue
+        name = topic[1:-len(SUFFIX)]
+        times, states = states_from_rows(rows)
+        reference = core.coast_reference(states[0], times, constants)
+        dr = np.linalg.norm(states[:, :3] - reference[:, :3], axis=-1)
+        dv = np.linalg.norm(states[:, 3:] - reference[:, 3:], axis=-1)
+        figures[name] = {'states': int(len(times)), 'duration_s': float(times[-1] - times[0]),
+                         'max_position_error_m': float(dr.max()), 'final_position_error_m': float(dr[-1]),
+                         'max_velocity_error_mps': float(dv.max())}
+        series[name] = (times, states, dr)
+    if series:
+        _plot(run_dir, series, figures['truth_model'])
+        figures['plots'] = ['orbit_coast_errors.png', 'orbit_coast_orbits.png']
+    return figures
+
+
+def _plot(run_dir: Path, series, truth_model: str) -> None:
+    import matplotlib
+    matplotlib.use('Agg')
+    import matplotlib.pyplot as plt
+    fig, ax = plt.subplots(figsize=(7, 4))
+    for name, (times, _, dr) in series.items():
+        ax.plot(times, np.maximum(dr, 1e-9) * 1e3, label=name)
+    ax.set_yscale('log')
+    ax.set_xlabel('sim time [s]')
+    ax.set_ylabel('|r_published - r_DOP853| [mm]')
+    ax.set_title(f'orbit plant ({truth_model}) vs independent DOP853 Cowell')
+    ax.grid(True, which='both', alpha=0.3)
+    ax.legend()
+    fig.tight_layout()
+    fig.savefig(run_dir / 'orbit_coast_errors.png', dpi=110)
+    plt.close(fig)
+    fig, ax = plt.subplots(figsize=(5.5, 5.5))
+    for name, (_, states, _) in series.items():
+        ax.plot(states[:, 0] / 1e3, states[:, 1] / 1e3, label=name)
+        ax.plot(states[0, 0] / 1e3, states[0, 1] / 1e3, 'o', color=ax.lines[-1].get_color())
+    ax.add_patch(plt.Circle((0, 0), core.EQUATORIAL_RADIUS_M / 1e3, color='0.85'))
+    ax.set_aspect('equal')
+    ax.set_xlabel('x ECI [km]')
+    ax.set_ylabel('y ECI [km]')
+    ax.set_title('published orbits (dots: start)')
+    ax.legend()
+    fig.tight_layout()
+    fig.savefig(run_dir / 'orbit_coast_orbits.png', dpi=110)
+    plt.close(fig)

@@ -1,0 +1,278 @@
+"""The orbit plant node through real ROS: coast vs DOP853 through the orchestrator (processes and
+in-process), a burn commanded over DDS, every bad command rejected while the node keeps running,
+and the seeded disturbance through the node. Bad parameters: test_orbit_plant_params.py."""
+
+from __future__ import annotations
+
+import json
+import math
+import signal
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+import yaml
+from ament_index_python.packages import get_package_prefix
+
+from gnc_core.guidance.table1 import example_states
+from gnc_core.orbit import cowell
+from gnc_core.orbit.constants import STANDARD
+from orbit_plant import core
+from orbit_plant.figures import states_from_rows
+
+pytestmark = pytest.mark.ros
+
+REPO = Path(__file__).resolve().parent.parent
+COAST = REPO / 'scenarios' / 'orbit-coast.yaml'
+NS = 1_000_000_000
+SERVICER, TARGET = example_states()
+
+
+def executable(package: str, name: str) -> str:
+    return str(Path(get_package_prefix(package)) / 'lib' / package / name)
+
+
+def coast_scenario(tmp_path: Path, end_s: float, step_s: float = 10.0, name: str = 'coast', **plant) -> Path:
+    document = yaml.safe_load(COAST.read_text())
+    document['sim_clock']['ros__parameters'].update(end_s=end_s, step_s=step_s)
+    params = document['orbit_plant']['ros__parameters']
+    for key, value in plant.items():
+        if isinstance(value, dict):
+            params.setdefault(key, {}).update(value)
+        else:
+            params[key] = value
+    path = tmp_path / f'{name}.yaml'
+    path.write_text(yaml.safe_dump(document, sort_keys=False))
+    return path
+
+
+def orchestrate(args, env, timeout=120.0):
+    return subprocess.run([sys.executable, '-m', 'gnc_sim.orchestrator', 'run', *args],
+                          env=env, capture_output=True, text=True, timeout=timeout)
+
+
+@pytest.fixture
+def fast_env(tmp_path, ros_env, monkeypatch):
+    """ros_env with the orchestrator's Fast DDS discovery profile (start-up ~1 s, not ~4 s), here too."""
+    from gnc_sim.orchestrator.rundir import FASTDDS_PROFILE, PROFILES_ENV
+    profile = tmp_path / 'fastdds.xml'
+    profile.write_text(FASTDDS_PROFILE)
+    monkeypatch.setenv(PROFILES_ENV, str(profile))
+    return dict(ros_env, **{PROFILES_ENV: str(profile)})
+
+
+def recorded(run_dir: Path, name: str):
+    from gnc_sim.orchestrator.recorder import read_csv
+    return states_from_rows(read_csv(run_dir / f'{name}__orbit_state.csv'))
+
+
+def test_coast_through_the_node_equals_dop853_and_in_process_gives_the_same_numbers(tmp_path, ros_env):
+    path = coast_scenario(tmp_path, end_s=3000.0)
+    for label, extra in {'processes': [], 'in-process': ['--in-process']}.items():
+        proc = orchestrate([str(path), '--out', str(tmp_path / label)] + extra, ros_env)
+        assert proc.returncode == 0, (label, proc.stderr[-3000:])
+    results = json.loads((tmp_path / 'processes' / 'results.json').read_text())
+    assert results['status'] == 'ok' and results['ticks'] == 301
+    for name, rv0 in (('servicer', SERVICER), ('target', TARGET)):
+        times, states = recorded(tmp_path / 'processes', name)
+        assert len(times) == 301 and times[0] == 0.0 and times[-1] == 3000.0
+        assert np.allclose(states[0], rv0, rtol=0, atol=1e-9)     # the parameters' initial state
+        reference = core.coast_reference(rv0, times)
+        assert np.linalg.norm(states[:, :3] - reference[:, :3], axis=-1).max() < 2e-3   # [m]
+        assert results['figures'][name]['max_position_error_m'] < 2e-3
+        csv = f'{name}__orbit_state.csv'
+        assert (tmp_path / 'in-process' / csv).read_bytes() == (tmp_path / 'processes' / csv).read_bytes()
+    rows = (tmp_path / 'processes' / 'servicer__orbit_state.csv').read_text().splitlines()
+    assert ',eci,servicer,' in rows[1]
+    assert (tmp_path / 'processes' / 'orbit_coast_errors.png').stat().st_size > 1000
+
+
+def test_same_seed_same_numbers_different_seed_different_through_the_node(tmp_path, ros_env):
+    path = coast_scenario(tmp_path, end_s=600.0, servicer={'disturbance_fraction_of_j2': 0.1},
+                          target={'disturbance_fraction_of_j2': 0.1})
+    # (two runs with one seed giving byte-identical CSVs: the coast test's processes vs in-process runs;
+    # here the node equals the seeded core bit for bit, and the core is deterministic)
+    for label, seed in (('a', 4), ('c', 5)):
+        proc = orchestrate([str(path), '--out', str(tmp_path / label), '--seed', str(seed), '--in-process'],
+                           ros_env)
+        assert proc.returncode == 0, (label, proc.stderr[-3000:])
+    _, a = recorded(tmp_path / 'a', 'servicer')
+    _, c = recorded(tmp_path / 'c', 'servicer')
+    assert np.linalg.norm(a[-1, :3] - c[-1, :3]) > 0.1       # [m] after 600 s
+    expected = core.OrbitPlant(core.PlantConfig(
+        (core.SpacecraftConfig('servicer', tuple(SERVICER), 0.1), core.SpacecraftConfig('target', tuple(TARGET), 0.1)),
+        seed=4), 0)
+    for k in range(1, 61):
+        expected.step_to(k * 10 * NS)
+    assert np.array_equal(a[-1], expected.state('servicer'))   # the node is the core, bit for bit
+    again = core.OrbitPlant(expected.config, 0)
+    for k in range(1, 61):
+        again.step_to(k * 10 * NS)
+    assert np.array_equal(again.states(), expected.states())
+
+
+def test_the_paper_truth_model_through_the_node(tmp_path, ros_env):
+    path = coast_scenario(tmp_path, end_s=600.0, truth_model='paper', servicer={'disturbance_fraction_of_j2': 0.1})
+    proc = orchestrate([str(path), '--out', str(tmp_path / 'run'), '--seed', '2', '--in-process'], ros_env)
+    assert proc.returncode == 0, proc.stderr[-3000:]
+    times, states = recorded(tmp_path / 'run', 'servicer')
+    assert np.allclose(states[0], SERVICER, rtol=0, atol=1e-6)
+    expected = core.OrbitPlant(core.PlantConfig(
+        (core.SpacecraftConfig('servicer', tuple(SERVICER), 0.1), core.SpacecraftConfig('target', tuple(TARGET))),
+        truth_model='paper', seed=2), 0)
+    for k in range(1, 61):
+        expected.step_to(k * 10 * NS)
+    assert np.array_equal(states[-1], expected.state('servicer'))
+    figures = json.loads((tmp_path / 'run' / 'results.json').read_text())['figures']
+    assert figures['truth_model'] == 'paper'
+    assert 1.0 < figures['target']['max_position_error_m'] < 1000.0   # Appendix A vs Cowell over 600 s
+
+
+class Commander:
+    """This process's node: a lockstep participant that publishes impulse commands at given ticks."""
+
+    def __init__(self, domain_id: int, plan: dict[int, list]):
+        import rclpy
+        from gnc_msgs.msg import ClockStatus, ImpulseCommand, OrbitState
+        from rclpy.context import Context
+        from rclpy.executors import SingleThreadedExecutor
+        from rclpy.node import Node
+
+        from gnc_sim import lockstep
+        self.lockstep = lockstep
+        self.context = Context()
+        rclpy.init(context=self.context, domain_id=domain_id)
+        self.node = Node('commander', context=self.context)
+        self.executor = SingleThreadedExecutor(context=self.context)
+        self.executor.add_node(self.node)
+        self.plan = plan
+        self.states: dict[str, dict[int, np.ndarray]] = {'servicer': {}, 'target': {}}
+        self.status = None
+        self.ImpulseCommand = ImpulseCommand
+        self.pubs = {topic: self.node.create_publisher(ImpulseCommand, topic, lockstep.DATA_QOS)
+                     for topic in ('/servicer/impulse_command', '/target/impulse_command')}
+        for name in self.states:
+            self.node.create_subscription(OrbitState, f'/{name}/orbit_state',
+                                          lambda m, n=name: self._on_state(n, m), lockstep.DATA_QOS)
+        self.node.create_subscription(ClockStatus, '/clock/status', self._on_status, lockstep.STATUS_QOS)
+        self.participant = lockstep.LockstepParticipant(self.node, self._on_tick)
+
+    def _on_state(self, name, msg):
+        p, v = msg.position_eci_m, msg.velocity_eci_mps
+        assert msg.header.frame_id == 'eci' and msg.spacecraft == name
+        self.states[name][self.lockstep.stamp_to_ns(msg.header.stamp)] = np.array([p.x, p.y, p.z, v.x, v.y, v.z])
+
+    def _on_status(self, msg):
+        self.status = msg
+
+    def _on_tick(self, t_ns: int) -> bool:
+        for command in self.plan.get(t_ns, []):
+            topic, spacecraft, frame, start_s, duration_s, dv, *stamp_s = command
+            msg = self.ImpulseCommand(spacecraft=spacecraft, burn_duration_s=duration_s)
+            msg.header.frame_id = frame
+            self.lockstep.time_msg(round(stamp_s[0] * NS) if stamp_s else t_ns, msg.header.stamp)
+            self.lockstep.time_msg(round(start_s * NS), msg.burn_start)
+            msg.delta_v_eci_mps.x, msg.delta_v_eci_mps.y, msg.delta_v_eci_mps.z = dv
+            self.pubs[topic].publish(msg)
+        return True
+
+    def spin_until(self, predicate, timeout_s, what):
+        import time
+        deadline = time.monotonic() + timeout_s
+        while not predicate():
+            if time.monotonic() > deadline:
+                raise AssertionError(f'timed out after {timeout_s} s waiting for {what}')
+            self.executor.spin_once(timeout_sec=0.02)
+
+    def close(self):
+        self.executor.shutdown(timeout_sec=1.0)
+        self.node.destroy_node()
+        self.context.try_shutdown()
+
+
+GOOD_BURN = (93.7, 30.0, (40.0, -75.0, 30.0))        # start [s], duration [s], dv [m/s]: 3.0 m/s^2
+S, T = '/servicer/impulse_command', '/target/impulse_command'
+BAD_COMMANDS = {   # published at t = 0 unless said otherwise -> what the error says
+    'nan': ((S, 'servicer', 'eci', 150.0, 30.0, (math.nan, 0.0, 0.0)), 'finite'),
+    'inf': ((S, 'servicer', 'eci', 150.0, 30.0, (0.0, math.inf, 0.0)), 'finite'),
+    'inf duration': ((S, 'servicer', 'eci', 150.0, math.inf, (1.0, 0.0, 0.0)), 'burn_duration_s must be finite'),
+    'zero duration': ((S, 'servicer', 'eci', 150.0, 0.0, (1.0, 0.0, 0.0)), 'burn_duration_s must be > 0'),
+    'negative duration': ((S, 'servicer', 'eci', 150.0, -30.0, (1.0, 0.0, 0.0)), 'burn_duration_s must be > 0'),
+    'above the limit': ((S, 'servicer', 'eci', 150.0, 30.0, (300.0, 0.0, 0.0)), 'above the limit'),
+    'unknown spacecraft': ((S, 'chaser', 'eci', 150.0, 30.0, (1.0, 0.0, 0.0)), "unknown spacecraft 'chaser'"),
+    'wrong topic': ((T, 'servicer', 'eci', 150.0, 30.0, (1.0, 0.0, 0.0)), "a command for 'servicer' on"),
+    'frame': ((S, 'servicer', 'lvlh', 150.0, 30.0, (1.0, 0.0, 0.0)), "frame_id must be 'eci'"),
+    'overlap': ((S, 'servicer', 'eci', 100.0, 30.0, (1.0, 0.0, 0.0)), 'overlaps'),
+    'future stamp': ((S, 'servicer', 'eci', 150.0, 30.0, (1.0, 0.0, 0.0), 5000.0), 'is after the newest state'),
+}
+PAST = ((S, 'servicer', 'eci', 150.0, 30.0, (1.0, 0.0, 0.0)), 'in the past')   # published at t = 200 s
+
+
+def fly(tmp_path, env, domain_id, step_s, plan, end_s=300.0, tag='run'):
+    log_dir = tmp_path / tag
+    log_dir.mkdir()
+    commander = Commander(domain_id, plan)
+    procs = {}
+    try:
+        env = dict(env, RCUTILS_LOGGING_BUFFERED_STREAM='0')
+        started = False
+        for name, args in {
+            'orbit_plant': [executable('orbit_plant', 'orbit_plant'), '--ros-args', '-p', 'use_sim_time:=true',
+                            '-p', 'thrust_limit:=acceleration', '-p', 'max_acceleration_mps2:=5.0'],
+            'sim_clock': [executable('gnc_sim', 'sim_clock'), '--ros-args', '-p', 'use_sim_time:=true',
+                          '-p', 'mode:=lockstep', '-p', f'step_s:={step_s}', '-p', f'end_s:={end_s}',
+                          '-p', 'participants:=[orbit_plant,commander]'],
+        }.items():
+            with open(log_dir / f'{name}.log', 'w') as log:
+                procs[name] = subprocess.Popen(args, env=env, stdout=log, stderr=subprocess.STDOUT)
+            if not started:   # the plant's command subscriptions matched before the clock starts
+                started = True
+                commander.spin_until(lambda: all(p.get_subscription_count() > 0 for p in commander.pubs.values()),
+                                     30.0, "the plant's command subscriptions")
+        commander.spin_until(lambda: procs['sim_clock'].poll() is not None, 90.0, 'the clock to finish')
+        assert procs['sim_clock'].returncode == 0, (log_dir / 'sim_clock.log').read_text()
+        ticks = round(end_s / step_s) + 1
+        commander.spin_until(lambda: len(commander.states['servicer']) == ticks, 10.0, 'every state')
+        assert procs['orbit_plant'].poll() is None, 'the plant keeps running'
+        return commander.states, log_dir
+    finally:
+        for proc in procs.values():
+            if proc.poll() is None:
+                proc.send_signal(signal.SIGINT)
+        for proc in procs.values():
+            try:
+                proc.wait(timeout=5)
+            except subprocess.TimeoutExpired:
+                proc.kill()
+                proc.wait()
+        commander.close()
+
+
+def test_a_commanded_burn_is_flown_whatever_the_tick_phase_and_every_bad_command_is_rejected(
+        tmp_path, fast_env, ros_domain):
+    good = (S, 'servicer', 'eci') + GOOD_BURN
+    plan = {0: [good] + [command for command, _ in BAD_COMMANDS.values()], 200 * NS: [PAST[0]]}
+    states, log_dir = fly(tmp_path, fast_env, ros_domain.domain_id, 10.0, plan)
+    log = (log_dir / 'orbit_plant.log').read_text()
+    for label, (_, words) in list(BAD_COMMANDS.items()) + [('past', PAST)]:
+        assert any('rejected, no thrust' in line and words in line for line in log.splitlines()), (label, log)
+    assert log.count('rejected, no thrust') == len(BAD_COMMANDS) + 1
+    assert log.count('burn scheduled for servicer') == 1
+    # only the good burn was flown: the servicer equals DOP853 coast - burn arc - coast
+    start, duration, dv = GOOD_BURN
+    rv = core.coast_reference(SERVICER, [0.0, start])[-1]
+    rv = cowell.propagate_dop853(rv, [0.0, duration], STANDARD, acceleration=np.array(dv) / duration)[-1]
+    truth = core.coast_reference(rv, [0.0, 300.0 - start - duration])[-1]
+    final = states['servicer'][300 * NS]
+    assert np.linalg.norm(final[:3] - truth[:3]) < 2e-3 and np.linalg.norm(final[3:] - truth[3:]) < 1e-5
+    target = core.coast_reference(TARGET, [0.0, 300.0])[-1]
+    assert np.linalg.norm(states['target'][300 * NS][:3] - target[:3]) < 1e-3
+    # delta-v at the first tick after the burn's end (130 s; the burn ends at 123.7 s)
+    coast = core.coast_reference(SERVICER, [0.0, 130.0])[-1]
+    flown = np.linalg.norm(states['servicer'][130 * NS][3:] - coast[3:])
+    assert abs(flown - np.linalg.norm(dv)) < 0.05     # finite-burn (gravity-gradient) error [m/s]
+    # another tick phase (7.5 s steps), the good burn alone: the same trajectory
+    other, _ = fly(tmp_path, fast_env, ros_domain.domain_id, 7.5, {0: [good]}, tag='step-7.5')
+    assert np.linalg.norm(other['servicer'][300 * NS][:3] - final[:3]) < 1e-3          # [m]
