@@ -9,7 +9,8 @@ from ament_index_python.packages import get_package_prefix
 
 from gnc_sim import msgconv
 
-PACKAGES = ['gnc_msgs', 'gnc_sim', 'gnc_ros2cli', 'orbit_plant', 'nmpc_guidance', 'detumble_ctrl']
+PACKAGES = ['gnc_msgs', 'gnc_core', 'gnc_sim', 'gnc_ros2cli', 'orbit_plant', 'attitude_plant',
+            'nmpc_guidance', 'detumble_ctrl']
 
 
 @pytest.mark.parametrize('package', PACKAGES)

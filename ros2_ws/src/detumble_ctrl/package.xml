@@ -10,6 +10,9 @@
   <exec_depend>rclpy</exec_depend>
   <exec_depend>gnc_msgs</exec_depend>
   <exec_depend>sensor_msgs</exec_depend>
+  <exec_depend>gnc_core</exec_depend>
+  <exec_depend>gnc_sim</exec_depend>
+  <exec_depend>attitude_plant</exec_depend>
 
   <test_depend>python3-pytest</test_depend>
 

@@ -1,0 +1,363 @@
+"""Attitude plant (``ros2 run attitude_plant attitude_plant``, node ``attitude_plant``).
+
+A rigid spacecraft on the paper's circular orbit in the tilted-dipole field (Avanzini &
+Giulietti, JGCD 2012, Eqs. (3)-(7)); physics in :mod:`attitude_plant.core` over ``gnc_core``.
+
+Topics (all DATA_QOS: reliable, transient-local):
+
+- publishes ``/attitude/state`` (gnc_msgs/AttitudeState) every tick, stamped with the tick:
+  q_orbit_to_body (x, y, z, w: the paper's scalar-last Q_BO, see AttitudeState.msg), absolute
+  angular velocity in body axes, field in body axes;
+- publishes ``/attitude/magnetic_field`` (sensor_msgs/MagneticField, frame ``body``, T) every tick,
+  the same field (an ideal magnetometer; covariance all zero = unknown);
+- subscribes ``/attitude/dipole_command`` (gnc_msgs/DipoleCommand, stamped with the state it
+  answers) and holds it (zero-order hold) from its stamp until the next one;
+- publishes ``/attitude/applied_dipole`` (gnc_msgs/DipoleCommand) once per accepted command: the
+  dipole actually applied from that stamp on, with ``saturated`` set where the plant's own coil
+  limit clipped it.
+
+Orbit: ``orbit_source: parameters`` (default) takes the paper's circular orbit from the parameters
+(Eq. (5)); ``orbit_source: orbit_state`` takes the orbit from an orbit plant's gnc_msgs/OrbitState
+on ``orbit_state_topic`` (default ``/servicer/orbit_state``, ``spacecraft`` checked, frame 'eci'):
+the field is the same Earth-fixed tilted dipole evaluated at the ECI position (beta_m, tilt,
+moment, Earth rate from the parameters), in the orbit frame of (r, v), and the orbit frame turns
+at |r x v| / r^2; between the states at t_k and t_k+1 position and velocity are the cubic Hermite
+arc. Each tick then also waits for the orbit state stamped at the tick (tick 0 included). A bad
+orbit state (other spacecraft, other frame, NaN, no orbit plane, stale stamp) is rejected and
+logged; the tick keeps waiting for a valid one. On a circular orbit both sources agree to
+round-off (a test).
+
+Lockstep: at tick t_k+1 the plant integrates [t_k, t_k+1) with the held dipole. If t_k is a
+*control instant* it first needs the command stamped t_k: the tick is parked until it arrives
+(acknowledged from the command's callback). ``control_period_s`` (give the controller the same
+value) says which instants those are: 0 = every tick (the controller answers every state); > 0
+= the ticks at t = k * control_period_s; between them the plant does not wait and holds the last
+command. So the plant knows whether to wait without guessing from the traffic.
+
+Bad input (the node keeps running, logs an error, applies a safe dipole):
+
+- a command with NaN/inf: rejected, zero dipole held from its stamp;
+- a command above ``max_dipole_am2`` on a coil: saturated (clipped, or scaled), applied, flagged in
+  ``/attitude/applied_dipole`` and logged;
+- a stale command (stamped before the plant's current state) or one stamped ahead of it (it
+  answers no state the plant published): rejected, the held dipole is kept;
+- bad parameters (non-positive or non-symmetric inertia, NaN rates, zero quaternion, a
+  non-positive dipole moment = zero field, ...): exit code 2 naming the parameter.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from rclpy.node import Node
+
+from gnc_sim import lockstep
+from gnc_sim.lockstep import ParameterError
+
+from . import core, params
+
+STATE_TOPIC = '/attitude/state'
+FIELD_TOPIC = '/attitude/magnetic_field'
+COMMAND_TOPIC = '/attitude/dipole_command'
+APPLIED_TOPIC = '/attitude/applied_dipole'
+# Table 1, cases A and B (normalised at start-up)
+DEFAULT_RATE = [0.604, -0.760, -0.384]
+DEFAULT_QUATERNION = [-0.062, 0.925, -0.007, 0.375]
+ORBIT_SOURCES = ('parameters', 'orbit_state')
+
+
+def plant_config(node) -> dict:
+    """Declare (on a Node) or read (from a dict of values) and validate every parameter of the plant
+    (ParameterError names a bad one)."""
+    inertia = params.declare_inertia(node)
+    omega0 = lockstep.vector3('initial_rate_radps', params.get(
+        node, 'initial_rate_radps', DEFAULT_RATE,
+        'Initial absolute angular velocity omega_B in body axes [rad/s] (paper cases A/B: '
+        '0.604, -0.760, -0.384)'))
+    q_raw = params.finite_list('initial_quaternion', params.get(
+        node, 'initial_quaternion', DEFAULT_QUATERNION,
+        'Initial attitude of the body relative to the orbit frame, Q_BO as (x, y, z, w) = the '
+        "paper's (q1, q2, q3, q4), scalar last; normalised at start-up"), (4,))
+    if math.sqrt(sum(v * v for v in q_raw)) < 1e-6:
+        raise ParameterError('initial_quaternion', f'must not be (nearly) zero, got {q_raw!r}')
+    orbit = params.declare_orbit(node)
+    limit, mode = params.declare_saturation(node)
+    period_ns = params.declare_control_period_ns(node)
+    step_angle = lockstep.number('step_angle_rad', params.get(
+        node, 'step_angle_rad', 0.1,
+        'RK4 sub-step as a rotation angle: h = step_angle_rad / |omega| (at most max_step_s); '
+        '0 = fixed sub-step max_step_s [rad]'), minimum=0.0)
+    max_step = lockstep.number('max_step_s', params.get(
+        node, 'max_step_s', 5.0, 'Longest RK4 sub-step within a tick [s]'), strictly_above=0.0)
+    source = params.choice('orbit_source', params.get(
+        node, 'orbit_source', 'parameters',
+        "Where the orbit comes from: 'parameters' (the circular orbit above, Eq. (5)) or "
+        "'orbit_state' (the gnc_msgs/OrbitState an orbit plant publishes every tick on "
+        'orbit_state_topic; the tick then also waits for it)'), ORBIT_SOURCES)
+    topic = params.get(node, 'orbit_state_topic', '/servicer/orbit_state',
+                       "Topic of the orbit plant's gnc_msgs/OrbitState (orbit_source = orbit_state)")
+    spacecraft = params.get(node, 'spacecraft', 'servicer',
+                            'Spacecraft name expected in the OrbitState messages')
+    for name, value in (('orbit_state_topic', topic), ('spacecraft', spacecraft)):
+        if not isinstance(value, str) or not value:
+            raise ParameterError(name, f'must be a non-empty string, got {value!r}')
+    if source == 'orbit_state' and orbit.neglect_field_rotation:
+        raise ParameterError('neglect_field_rotation', "case A* (frozen field) needs "
+                             "orbit_source = parameters")
+    return dict(inertia=inertia, omega0=np.array(omega0), q0=np.array(q_raw), orbit=orbit,
+                max_dipole=limit, saturation=mode, control_period_ns=period_ns,
+                step_angle=step_angle, max_step=max_step, orbit_source=source,
+                orbit_state_topic=topic, spacecraft=spacecraft)
+
+
+class AttitudePlant(Node):
+    """Publishes the attitude state each tick; applies dipole commands (zero-order hold)."""
+
+    DEFAULT_NAME = 'attitude_plant'
+
+    def __init__(self, **kwargs) -> None:
+        super().__init__(self.DEFAULT_NAME, **kwargs)
+        from gnc_msgs.msg import AttitudeState, DipoleCommand
+        from sensor_msgs.msg import MagneticField
+        self.config = plant_config(self)
+        c = self.config
+        self.model = core.AttitudePlantModel(c['inertia'], c['omega0'], c['q0'], c['orbit'],
+                                             c['step_angle'], c['max_step'])
+        self.period_ns = c['control_period_ns']
+        self.held = np.zeros(3)                  # dipole applied now [A m^2, body]
+        self.held_stamp_ns: int | None = None    # stamp of the command being held
+        self._command: tuple[int, np.ndarray] | None = None  # accepted command for model.t_ns
+        self._parked_ns: int | None = None
+        self.rejected = {'nan': 0, 'stale': 0, 'ahead': 0, 'saturated': 0, 'skipped': 0,
+                         'orbit': 0}
+        self._state = AttitudeState()
+        self._state.header.frame_id = 'body'
+        self._field = MagneticField()
+        self._field.header.frame_id = 'body'
+        self._applied = DipoleCommand()
+        self._applied.header.frame_id = 'body'
+        self.orbit_mode = c['orbit_source'] == 'orbit_state'
+        self._orbits: dict[int, tuple[np.ndarray, np.ndarray]] = {}   # stamp -> (r, v) ECI
+        self._start_ns: int | None = None          # first tick, parked for its orbit state
+        if self.orbit_mode:
+            from gnc_msgs.msg import OrbitState
+            self.create_subscription(OrbitState, c['orbit_state_topic'], self._on_orbit,
+                                     lockstep.DATA_QOS)
+        self._state_pub = self.create_publisher(AttitudeState, STATE_TOPIC, lockstep.DATA_QOS)
+        self._field_pub = self.create_publisher(MagneticField, FIELD_TOPIC, lockstep.DATA_QOS)
+        self._applied_pub = self.create_publisher(DipoleCommand, APPLIED_TOPIC, lockstep.DATA_QOS)
+        self.create_subscription(DipoleCommand, COMMAND_TOPIC, self._on_command, lockstep.DATA_QOS)
+        self.participant = lockstep.LockstepParticipant(self, self._on_tick)
+        o = c['orbit']
+        self.get_logger().info(
+            f'attitude plant: r = {o.radius_m:.1f} m, T = {o.period_s:.3f} s, '
+            f'i = {math.degrees(o.inclination_rad):.4f} deg, beta_m = '
+            f'{math.degrees(o.beta_m_rad):.4f} deg, raan = {math.degrees(o.raan_rad):.4f} deg, '
+            f'u0 = {math.degrees(o.arg_lat0_rad):.4f} deg, field frozen = {o.neglect_field_rotation}, '
+            f'|omega0| = {np.linalg.norm(c["omega0"]):.6f} rad/s, coil limit {c["max_dipole"]} A m^2 '
+            f'({c["saturation"]}), control period {self.period_ns / lockstep.NS_PER_S} s '
+            f'(0 = every tick)')
+
+    # -- ticks ---------------------------------------------------------------------------------
+    def _on_tick(self, t_ns: int) -> bool:
+        if self.model.t_ns is None:
+            self._start_ns = t_ns
+            return self._try_start()
+        if self._parked_ns is not None:
+            self._unpark_with_held()     # paced/fast mode only: the clock did not wait
+        self._check_skipped_instant(t_ns)
+        self._parked_ns = t_ns
+        return self._try_step()
+
+    def _try_start(self) -> bool:
+        """Publish the first state (in orbit_state mode: once the orbit state at t0 is here)."""
+        t_ns = self._start_ns
+        if self.orbit_mode:
+            orbit = self._orbits.pop(t_ns, None)
+            if orbit is None:
+                return False
+            self.model.orbit_sample = (t_ns / lockstep.NS_PER_S, *orbit)
+        self.model.start(t_ns)
+        self._start_ns = None
+        self._publish()
+        return True
+
+    def _needs_command(self) -> bool:
+        return core.is_control_instant(self.model.t_ns, self.period_ns)
+
+    def _try_step(self) -> bool:
+        """Step to the parked tick if its command is here (or none is due at the state's time)."""
+        if self.orbit_mode and self._parked_ns not in self._orbits:
+            return False
+        command = self._command
+        if command is not None and command[0] == self.model.t_ns:
+            self._hold(*command)
+        elif self._needs_command():
+            return False
+        self._step()
+        return True
+
+    def _step(self) -> None:
+        if self.orbit_mode:
+            orbit = self._orbits.pop(self._parked_ns, None)
+            if orbit is None:        # paced/fast mode without the orbit state: keep the arc's start
+                orbit = self._extrapolated_orbit(self._parked_ns)
+            self.model.advance(self._parked_ns, self.held, orbit_end=orbit)
+            self._orbits = {t: o for t, o in self._orbits.items() if t > self.model.t_ns}
+        else:
+            self.model.advance(self._parked_ns, self.held)
+        self._parked_ns = None
+        self._command = None
+        self._publish()
+
+    def _unpark_with_held(self) -> None:
+        self.get_logger().warn(
+            f'no command for t={lockstep.format_time(self.model.t_ns)} s before the next tick; '
+            'holding the previous one (not in lockstep?)', once=True)
+        self._step()
+
+    def _extrapolated_orbit(self, t_ns: int):
+        """(r, v) at t_ns by rotating the last sample in its orbit plane (no orbit state came)."""
+        t0, r, v = self.model.orbit_sample
+        self.get_logger().warn('no orbit state for t=' + lockstep.format_time(t_ns) + ' s before '
+                               'the next tick; extrapolating on a circle (not in lockstep?)',
+                               once=True)
+        rate = float(np.linalg.norm(np.cross(r, v)) / np.dot(r, r))
+        angle = rate * (t_ns / lockstep.NS_PER_S - t0)
+        r_hat, t_hat = r / np.linalg.norm(r), v / np.linalg.norm(v)
+        radius, speed = float(np.linalg.norm(r)), float(np.linalg.norm(v))
+        return (radius * (np.cos(angle) * r_hat + np.sin(angle) * t_hat),
+                speed * (-np.sin(angle) * r_hat + np.cos(angle) * t_hat))
+
+    def _on_orbit(self, msg) -> None:
+        stamp = lockstep.stamp_to_ns(msg.header.stamp)
+        r = np.array([msg.position_eci_m.x, msg.position_eci_m.y, msg.position_eci_m.z])
+        v = np.array([msg.velocity_eci_mps.x, msg.velocity_eci_mps.y, msg.velocity_eci_mps.z])
+        now = self.model.t_ns
+        problem = None
+        if msg.spacecraft != self.config['spacecraft']:
+            problem = f"spacecraft '{msg.spacecraft}' (expected '{self.config['spacecraft']}')"
+        elif msg.header.frame_id != 'eci':
+            problem = f"frame_id '{msg.header.frame_id}' (expected 'eci')"
+        elif not (np.all(np.isfinite(r)) and np.all(np.isfinite(v))):
+            problem = 'a non-finite position or velocity'
+        elif np.linalg.norm(np.cross(r, v)) <= 0.0:
+            problem = 'a zero position or a radial velocity (no orbit plane)'
+        elif now is not None and stamp <= now:
+            if stamp == now:
+                return                                    # a repeat
+            problem = f'a stale stamp (the plant is at t={lockstep.format_time(now)} s)'
+        if problem is not None:
+            self._reject('orbit', f'orbit state at t={lockstep.format_time(stamp)} s rejected: '
+                                  f'{problem}; waiting for a valid one')
+            return
+        self._orbits[stamp] = (r, v)
+        if self._start_ns is not None and stamp == self._start_ns:
+            start = self._start_ns
+            if self._try_start():
+                self.participant.ack(start)
+        elif self._parked_ns is not None and stamp == self._parked_ns:
+            parked = self._parked_ns
+            if self._try_step():
+                self.participant.ack(parked)
+
+    def _check_skipped_instant(self, t_ns: int) -> None:
+        """A control instant strictly inside the step would be missed: say so (configuration)."""
+        if self.period_ns <= 0:
+            return
+        next_instant = (self.model.t_ns // self.period_ns + 1) * self.period_ns
+        if next_instant < t_ns:
+            self.rejected['skipped'] += 1
+            if self.rejected['skipped'] == 1:
+                self.get_logger().error(
+                    f'control instant t={lockstep.format_time(next_instant)} s falls inside the step '
+                    f'{lockstep.format_time(self.model.t_ns)} -> {lockstep.format_time(t_ns)} s: '
+                    'control_period_s must be a whole multiple of the clock step; holding the '
+                    'last command across it')
+
+    def _hold(self, stamp_ns: int, dipole: np.ndarray) -> None:
+        self.held = dipole
+        self.held_stamp_ns = stamp_ns
+
+    # -- commands ------------------------------------------------------------------------------
+    def _on_command(self, msg) -> None:
+        stamp = lockstep.stamp_to_ns(msg.header.stamp)
+        now = self.model.t_ns
+        if stamp == self.held_stamp_ns or (self._command is not None and stamp == self._command[0]):
+            return                                  # a repeat of one already taken
+        if now is None or stamp > now:
+            where = 'no state yet' if now is None else f't={lockstep.format_time(now)} s'
+            self._reject('ahead', f'command stamped t={lockstep.format_time(stamp)} s answers no '
+                                  f'published state (the plant is at {where}): rejected, '
+                                  'holding the previous dipole')
+            return
+        if stamp < now:
+            self._reject('stale', f'stale command stamped t={lockstep.format_time(stamp)} s, older '
+                                  f'than the state at t={lockstep.format_time(now)} s: rejected, '
+                                  'holding the previous dipole')
+            return
+        raw = np.array([msg.dipole_body_am2.x, msg.dipole_body_am2.y, msg.dipole_body_am2.z])
+        dipole, bad, saturated = core.safe_dipole(raw, self.config['max_dipole'],
+                                                  self.config['saturation'])
+        if bad:
+            self._reject('nan', f'command at t={lockstep.format_time(stamp)} s is not finite '
+                                f'({raw.tolist()}): rejected, zero dipole applied')
+        elif np.any(saturated):
+            self._reject('saturated', f'command at t={lockstep.format_time(stamp)} s exceeds the coil '
+                                      f'limit {self.config["max_dipole"]} A m^2 on axes '
+                                      f'{[a for a, s in zip("xyz", saturated) if s]} ({raw.tolist()}): '
+                                      f'{"clipped" if self.config["saturation"] == "clip" else "scaled"} to '
+                                      f'{dipole.tolist()}')
+        self._command = (stamp, dipole)
+        self._publish_applied(stamp, dipole, saturated)
+        if self._parked_ns is not None:
+            parked = self._parked_ns
+            if self._try_step():
+                self.participant.ack(parked)
+
+    def _reject(self, kind: str, text: str) -> None:
+        self.rejected[kind] += 1
+        count = self.rejected[kind]
+        if count <= 5 or count % 1000 == 0:
+            self.get_logger().error(f'{text} [{kind}: {count} so far]')
+
+    # -- output --------------------------------------------------------------------------------
+    def _publish(self) -> None:
+        t_ns = self.model.t_ns
+        t_s = t_ns / lockstep.NS_PER_S
+        omega = self.model.omega
+        q = self.model.quaternion
+        b = self.model.field_body(t_s)
+        msg = self._state
+        lockstep.time_msg(t_ns, msg.header.stamp)
+        msg.q_orbit_to_body.x, msg.q_orbit_to_body.y, msg.q_orbit_to_body.z, \
+            msg.q_orbit_to_body.w = (float(v) for v in q)
+        w = msg.angular_velocity_body_radps
+        w.x, w.y, w.z = (float(v) for v in omega)
+        f = msg.magnetic_field_body_t
+        f.x, f.y, f.z = (float(v) for v in b)
+        field = self._field
+        field.header.stamp = msg.header.stamp
+        field.magnetic_field.x, field.magnetic_field.y, field.magnetic_field.z = f.x, f.y, f.z
+        self._state_pub.publish(msg)
+        self._field_pub.publish(field)
+
+    def _publish_applied(self, stamp_ns: int, dipole: np.ndarray, saturated) -> None:
+        msg = self._applied
+        lockstep.time_msg(stamp_ns, msg.header.stamp)
+        msg.dipole_body_am2.x, msg.dipole_body_am2.y, msg.dipole_body_am2.z = \
+            (float(v) for v in dipole)
+        msg.saturated = [bool(s) for s in saturated]
+        self._applied_pub.publish(msg)
+
+
+NODE_CLASS = AttitudePlant
+
+
+def main(args=None) -> None:
+    lockstep.run_node(AttitudePlant, args)
+
+
+if __name__ == '__main__':
+    main()

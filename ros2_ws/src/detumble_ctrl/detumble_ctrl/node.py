@@ -1,0 +1,159 @@
+"""Detumble controller (``ros2 run detumble_ctrl detumble_ctrl``, node ``detumble_ctrl``).
+
+Answers each gnc_msgs/AttitudeState on ``/attitude/state`` that falls on a control instant
+(every state if ``control_period_s`` is 0, else those at t = k * control_period_s; give the
+attitude plant the same value) with a gnc_msgs/DipoleCommand on ``/attitude/dipole_command``
+stamped with that state's stamp: the law of ``law`` (``rate_feedback`` (8)/(14), ``bdot``,
+``bdot_modified`` (15)), saturated per coil (``saturated`` flags set where it clipped). Laws,
+gain (30) and saturation: :mod:`detumble_ctrl.core` over ``gnc_core.detumble.laws``. The gain
+used (k_w, k-bar_w, xi_m, |b_mean|, K) is logged at start-up.
+
+Lockstep: it acknowledges tick t once it has received (and, at a control instant, answered) the
+state stamped t; a tick whose state has not arrived yet is parked and acknowledged from the
+state's callback.
+
+Bad input: parameters are validated at start-up (exit 2 naming the parameter: non-positive or
+non-symmetric inertia, a non-positive dipole moment (zero field), an unknown law, ...). A state
+with NaN/inf rates, field or quaternion, or a zero field, gets a zero-dipole command (logged);
+a state older than one already answered is ignored (logged); an exact repeat is ignored.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from rclpy.node import Node
+
+from attitude_plant import core as plant_core
+from attitude_plant import params
+from gnc_sim import lockstep
+
+from . import core
+
+STATE_TOPIC = '/attitude/state'
+COMMAND_TOPIC = '/attitude/dipole_command'
+
+
+def controller_config(node) -> dict:
+    """Declare (on a Node) or read (from a dict of values) and validate the controller's
+    parameters (ParameterError names a bad one)."""
+    law = params.choice('law', params.get(
+        node, 'law', 'rate_feedback',
+        "Control law: 'rate_feedback' (Eqs. (8)/(14)), 'bdot' (m = -K db/dt, K = k_w/|b_mean|^2) "
+        "or 'bdot_modified' (Eq. (15))"), core.LAWS)
+    inertia = params.declare_inertia(node)
+    orbit = params.declare_orbit(node)
+    limit, mode = params.declare_saturation(node)
+    period_ns = params.declare_control_period_ns(node)
+    gain = lockstep.number('gain_nms', params.get(
+        node, 'gain_nms', 0.0, 'Rate gain k_w [N m s]; 0 = gain_scale times the nominal gain (30) '
+        'k-bar_w = 2 Omega (1 + sin xi_m) J_min'), minimum=0.0)
+    scale = lockstep.number('gain_scale', params.get(
+        node, 'gain_scale', 1.0, 'k_w / k-bar_w when gain_nms is 0'), strictly_above=0.0)
+    gain_xi = params.choice('gain_xi', params.get(
+        node, 'gain_xi', 'initial',
+        "Which xi_m enters (30) (unstated in the paper): 'initial' (at t = 0 from the orbit and "
+        "dipole geometry), 'inclination' (xi_m = i) or 'value' (gain_xi_deg)"), core.GAIN_XI)
+    gain_xi_deg = lockstep.number('gain_xi_deg', params.get(
+        node, 'gain_xi_deg', 0.0, "xi_m [deg] for gain_xi = 'value'"))
+    mean_field = lockstep.number('mean_field_t', params.get(
+        node, 'mean_field_t', 0.0, '|b_mean| of the standard B-dot gain [T]; 0 = the orbit mean of '
+        '|b| for the same xi_m (unstated in the paper)'), minimum=0.0)
+    d = core.design(inertia, orbit, law, gain, scale, gain_xi, gain_xi_deg, mean_field, limit, mode)
+    return dict(design=d, inertia=inertia, orbit=orbit, control_period_ns=period_ns)
+
+
+class DetumbleController(Node):
+    """Magnetorquer detumbling law; one command per control instant, stamped with its state."""
+
+    DEFAULT_NAME = 'detumble_ctrl'
+
+    def __init__(self, **kwargs) -> None:
+        super().__init__(self.DEFAULT_NAME, **kwargs)
+        from gnc_msgs.msg import AttitudeState, DipoleCommand
+        self.config = controller_config(self)
+        self.design = self.config['design']
+        self.period_ns = self.config['control_period_ns']
+        self.law = core.DetumbleLaw(self.design)
+        self._received_ns: int | None = None     # stamp of the newest state received
+        self.counts = {'bad_state': 0, 'old_state': 0, 'saturated': 0, 'commands': 0}
+        self._command = DipoleCommand()
+        self._command.header.frame_id = 'body'
+        self._command_pub = self.create_publisher(DipoleCommand, COMMAND_TOPIC, lockstep.DATA_QOS)
+        self.create_subscription(AttitudeState, STATE_TOPIC, self._on_state, lockstep.DATA_QOS)
+        self.participant = lockstep.LockstepParticipant(self, self._on_tick)
+        d = self.design
+        extra = (f', |b_mean| = {d.mean_field_t:.6e} T, K = {d.bdot_gain:.6e} A m^2 s/T'
+                 if d.bdot_gain is not None else '')
+        self.get_logger().info(
+            f'detumble controller: law {d.law}, k_omega = {d.gain_nms:.9e} N m s = '
+            f'{d.gain_scale:.6g} x k_omega_bar ({d.nominal_gain_nms:.9e} N m s, eq. (30) with '
+            f'xi_m = {math.degrees(d.xi_m_rad):.6f} deg ({d.gain_xi})){extra}; coils '
+            f'{d.max_dipole_am2} A m^2 ({d.saturation}); control period '
+            f'{self.period_ns / lockstep.NS_PER_S} s (0 = every state)')
+
+    def _on_tick(self, t_ns: int) -> bool:
+        return self._received_ns is not None and self._received_ns >= t_ns
+
+    def _on_state(self, msg) -> None:
+        stamp = lockstep.stamp_to_ns(msg.header.stamp)
+        if self._received_ns is not None and stamp <= self._received_ns:
+            if stamp < self._received_ns:
+                self._count('old_state', f'state stamped t={lockstep.format_time(stamp)} s is older '
+                                         f'than t={lockstep.format_time(self._received_ns)} s, '
+                                         'already answered: ignored')
+            return                                  # a repeat (transient-local replay)
+        self._received_ns = stamp
+        pending = self.participant.pending_ns
+        w, b, q = msg.angular_velocity_body_radps, msg.magnetic_field_body_t, msg.q_orbit_to_body
+        omega = np.array([w.x, w.y, w.z])
+        field = np.array([b.x, b.y, b.z])
+        problem = core.check_state(omega, field, [q.x, q.y, q.z, q.w])
+        t_s = stamp / lockstep.NS_PER_S
+        if plant_core.is_control_instant(stamp, self.period_ns):
+            if problem is not None:
+                self._count('bad_state', f'state at t={lockstep.format_time(stamp)} s rejected: '
+                                         f'{problem}; commanding zero dipole')
+                dipole, saturated = np.zeros(3), np.zeros(3, dtype=bool)
+            else:
+                dipole, saturated, _ = self.law.command(t_s, omega, field)
+                if np.any(saturated):
+                    self.counts['saturated'] += 1
+            if pending is not None and pending <= stamp:
+                self.participant.ack(pending)   # first: the ack is on the tick's critical path
+                pending = None
+            self._publish(msg.header.stamp, dipole, saturated)
+        elif problem is None:
+            self.law.observe(t_s, field)
+        else:
+            self._count('bad_state', f'state at t={lockstep.format_time(stamp)} s rejected: '
+                                     f'{problem} (not a control instant)')
+        if pending is not None and pending <= stamp:
+            self.participant.ack(pending)
+
+    def _count(self, kind: str, text: str) -> None:
+        self.counts[kind] += 1
+        n = self.counts[kind]
+        if n <= 5 or n % 1000 == 0:
+            self.get_logger().error(f'{text} [{kind}: {n} so far]')
+
+    def _publish(self, stamp, dipole, saturated) -> None:
+        cmd = self._command
+        cmd.header.stamp = stamp
+        cmd.dipole_body_am2.x, cmd.dipole_body_am2.y, cmd.dipole_body_am2.z = \
+            (float(v) for v in dipole)
+        cmd.saturated = [bool(s) for s in saturated]
+        self.counts['commands'] += 1
+        self._command_pub.publish(cmd)
+
+
+NODE_CLASS = DetumbleController
+
+
+def main(args=None) -> None:
+    lockstep.run_node(DetumbleController, args)
+
+
+if __name__ == '__main__':
+    main()

@@ -1,0 +1,290 @@
+"""The detumble controller node (detumble_ctrl), its functional core, and the core truth of the
+whole graph.
+
+- Core (no ROS): the gains are those of gnc_core.detumble.simulate (eq. (30), K = k/|b_mean|^2).
+- Node: bad parameters exit 2 naming the parameter; a scripted plant in this process sends good,
+  NaN, zero-field, over-saturating and out-of-order states; the commands must be the core laws'
+  (bit for bit) or zero where the state was bad; the B-dot laws use the backward difference of the
+  field samples.
+- Graph: case B through sim clock + attitude_plant + detumble_ctrl (orchestrator, real
+  processes) gives the same |omega|(t) as gnc_core.detumble.simulate with the same zero-order hold
+  (0.2 s) and step rule, to round-off (measured: 5e-15 rad/s over 600 s).
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+import yaml
+
+from _attitude_graph import NS, GraphTester, Processes, clock_params, stamp_ns, vec
+
+REPO = __import__('pathlib').Path(__file__).resolve().parent.parent
+CASE_B = {'inertia_kgm2': [0.33, 0.37, 0.35], 'inclination_deg': 65.0,
+          'orbit_radius_m': 7021.0e3, 'orbit_period_s': 5855.0}
+
+
+def config(**params):
+    from detumble_ctrl import node
+    return node.controller_config(dict(CASE_B, **params))
+
+
+# -- core --------------------------------------------------------------------------------------
+
+@pytest.mark.parametrize('law', ['rate_feedback', 'bdot'])
+def test_gains_are_the_core_simulations(law):
+    from gnc_core.detumble import paper_cases, simulate
+    d = config(law=law)['design']
+    sim = simulate.simulate(**dict(paper_cases.case_b(1e-3), law='rate' if law == 'rate_feedback'
+                                   else law))
+    assert d.gain_nms == pytest.approx(float(sim.gain[0]), rel=1e-15)
+    assert d.gain_nms == pytest.approx(2 * (2 * math.pi / 5855) * (1 + math.sin(d.xi_m_rad)) * 0.33,
+                                       rel=1e-15)
+    assert math.degrees(d.xi_m_rad) == pytest.approx(65.0 - 11.44, abs=1e-9)  # beta' = 0 at t = 0
+    if law == 'bdot':
+        assert d.bdot_gain == pytest.approx(float(sim.bdot_gain[0]), rel=1e-15)
+    assert config(gain_scale=0.5)['design'].gain_nms == pytest.approx(0.5 * d.gain_nms, rel=1e-15)
+    assert config(gain_nms=1e-3)['design'].gain_scale == pytest.approx(1e-3 / d.gain_nms)
+
+
+def test_state_checks():
+    from detumble_ctrl import core
+    good = [0.1, 0.2, 0.3], [2e-5, 0.0, 1e-5]
+    assert core.check_state(*good) is None
+    assert 'angular velocity' in core.check_state([math.nan, 0, 0], good[1])
+    assert 'not finite' in core.check_state(good[0], [0, math.inf, 0])
+    assert 'zero' in core.check_state(good[0], [0.0, 0.0, 0.0])
+    assert 'quaternion' in core.check_state(*good, [0, 0, math.nan, 1])
+
+
+# -- node: start-up ----------------------------------------------------------------------------
+
+BAD_PARAMETERS = [
+    ('inertia_kgm2', {'inertia_kgm2': [0.0, 0.37, 0.35]}, 'positive definite'),
+    ('inertia_kgm2', {'inertia_kgm2': [0.33, 0.0, 0.02, 0.0, 0.37, 0.0, 0.0, 0.0, 0.35]},
+     'symmetric'),
+    ('law', {'law': 'pid'}, 'rate_feedback'),
+    ('dipole_moment_tm3', {'dipole_moment_tm3': float('nan')}, 'finite'),
+    ('gain_scale', {'gain_scale': 0.0}, '> 0'),
+    ('gain_xi', {'gain_xi': 'mean'}, 'initial'),
+    ('max_dipole_am2', {'max_dipole_am2': -2.0}, '> 0'),
+]
+
+
+def test_bad_parameters_exit_2_naming_the_parameter(tmp_path, ros_env):
+    with Processes(tmp_path, ros_env) as procs:
+        started = [(name, text, procs.start(f'detumble_ctrl_{i}', 'detumble_ctrl', None, params))
+                   for i, (name, params, text) in enumerate(BAD_PARAMETERS)]
+        for i, (name, text, proc) in enumerate(started):
+            assert proc.wait(timeout=30) == 2, procs.log(f'detumble_ctrl_{i}')
+            log = procs.log(f'detumble_ctrl_{i}')
+            assert f"parameter '{name}'" in log and text in log, log
+
+
+# -- node: a scripted plant --------------------------------------------------------------------
+
+NAN = float('nan')
+B = [1.5e-5, -2.0e-5, 3.0e-5]
+
+
+def scripted_state(t_ns: int):
+    """(omega, field) the scripted plant publishes at t (a slowly turning field)."""
+    k = t_ns // 200_000_000
+    omega = [0.05 * (1 + 0.1 * k), -0.03, 0.02]
+    field = [B[0] * math.cos(0.3 * k), B[1] + 1e-6 * k, B[2] * math.sin(0.3 * k + 1.0)]
+    bad = {1: ([NAN, 0.0, 0.0], field), 2: (omega, [0.0, 0.0, 0.0]), 3: (omega, [0.0, NAN, 0.0]),
+           4: ([1.0, -0.8, 0.5], field)}
+    return bad.get(k, (omega, field))
+
+
+def run_scripted_plant(tmp_path, ros_env, domain_id, nodes, end_s, extra=None):
+    """Clock + the given controller nodes {name: (params, command topic)}; this process publishes
+    the states; returns ({node: {stamp: (dipole, saturated)}}, logs)."""
+    from geometry_msgs.msg import Vector3
+    from gnc_msgs.msg import AttitudeState, DipoleCommand
+
+    from gnc_sim import lockstep
+    commands = {name: {} for name in nodes}
+    tester = GraphTester(domain_id, lambda t: publish(t) or True)
+    pub = tester.node.create_publisher(AttitudeState, '/attitude/state', lockstep.DATA_QOS)
+
+    def send(t_ns, omega, field):
+        msg = AttitudeState()
+        lockstep.time_msg(t_ns, msg.header.stamp)
+        msg.header.frame_id = 'body'
+        msg.angular_velocity_body_radps = Vector3(x=omega[0], y=omega[1], z=omega[2])
+        msg.magnetic_field_body_t = Vector3(x=field[0], y=field[1], z=field[2])
+        msg.q_orbit_to_body.w = 1.0
+        pub.publish(msg)
+
+    def publish(t_ns):
+        for stamp, omega, field in (extra or {}).get(t_ns, []):
+            send(stamp, omega, field)
+        send(t_ns, *scripted_state(t_ns))
+
+    for name, (_, topic) in nodes.items():
+        tester.node.create_subscription(
+            DipoleCommand, topic,
+            lambda m, n=name: commands[n].__setitem__(
+                stamp_ns(m), (vec(m.dipole_body_am2), list(m.saturated))), lockstep.DATA_QOS)
+    try:
+        with Processes(tmp_path, ros_env) as procs:
+            for name, (params, topic) in nodes.items():
+                procs.start(name, 'detumble_ctrl', None, dict(CASE_B, **params),
+                            remaps=(f'/attitude/dipole_command:={topic}',))
+            clock = procs.start('sim_clock', 'gnc_sim', 'sim_clock',
+                                clock_params(end_s, [*nodes, 'tester']))
+            tester.spin_until(lambda: clock.poll() is not None, 40.0, 'the clock to finish')
+            assert clock.returncode == 0, procs.log('sim_clock') + ''.join(map(procs.log, nodes))
+            tester.spin_for(0.3)
+            for name in nodes:
+                assert procs.procs[name].poll() is None, procs.log(name)   # still running
+            logs = {name: procs.log(name) for name in nodes}
+    finally:
+        tester.close()
+    return commands, logs
+
+
+def test_rate_feedback_commands_and_bad_states(tmp_path, ros_env, ros_domain):
+    from gnc_core.detumble import laws
+    old = {1_000_000_000: [(400_000_000, [0.5, 0.5, 0.5], B)]}   # an old stamp, before t = 1.0
+    commands, logs = run_scripted_plant(
+        tmp_path, ros_env, ros_domain.domain_id,
+        {'detumble_ctrl': ({'law': 'rate_feedback'}, '/attitude/dipole_command')}, 1.4, old)
+    got, log = commands['detumble_ctrl'], logs['detumble_ctrl']
+    assert sorted(got) == [k * 200_000_000 for k in range(8)]
+    gain = config()['design'].gain_nms
+    for t, (dipole, saturated) in got.items():
+        k = t // 200_000_000
+        if k in (1, 2, 3):
+            assert dipole == [0.0, 0.0, 0.0] and saturated == [False] * 3, k
+            continue
+        omega, field = scripted_state(t)
+        expected, flags = laws.saturate(laws.rate_feedback(omega, field, gain), 2.0, 'clip')
+        assert dipole == expected.tolist() and saturated == flags.tolist(), k
+    assert got[800_000_000][1] == [True, True, True]          # a fast spin saturates every coil
+    assert 'angular velocity is not finite' in log and 'magnetic field is zero' in log
+    assert 'magnetic field is not finite' in log and 'commanding zero dipole' in log
+    assert 'older than t=0.800000000 s, already answered: ignored' in log
+    assert 'k_omega = 1.278052849e-03 N m s = 1 x k_omega_bar' in log
+
+
+def test_bdot_laws_use_the_backward_difference_at_the_control_period(tmp_path, ros_env,
+                                                                    ros_domain):
+    from gnc_core.detumble import laws
+    nodes = {'ctrl_bdot': ({'law': 'bdot', 'control_period_s': 0.4}, '/test/bdot'),
+             'ctrl_modified': ({'law': 'bdot_modified', 'control_period_s': 0.4}, '/test/modified')}
+    commands, logs = run_scripted_plant(tmp_path, ros_env, ros_domain.domain_id, nodes, 2.4)
+    for name, (params, _) in nodes.items():
+        got = commands[name]
+        d = config(**params)['design']
+        assert sorted(got) == [k * 400_000_000 for k in range(7)], name   # control instants only
+        assert got[0] == ([0.0, 0.0, 0.0], [False] * 3)      # no previous sample yet
+        assert got[400_000_000] == ([0.0, 0.0, 0.0], [False] * 3)   # a zero-field state
+        last = (0.0, scripted_state(0)[1])                   # the last valid field sample
+        for k in range(1, 13):
+            t = k * 200_000_000
+            omega, field = scripted_state(t)
+            if not (np.all(np.isfinite(omega)) and np.all(np.isfinite(field))
+                    and np.linalg.norm(field) > 0):
+                continue                                     # bad states: not sampled (k = 1..3)
+            if t in got:
+                rate = (np.array(field) - last[1]) / (k * 0.2 - last[0])
+                raw = (laws.bdot(rate, d.bdot_gain) if d.law == 'bdot'
+                       else laws.modified_bdot(field, rate, d.gain_nms))
+                expected, flags = laws.saturate(raw, 2.0, 'clip')
+                assert np.allclose(got[t][0], expected, rtol=1e-14, atol=0), (name, t)
+                assert got[t][1] == flags.tolist()
+            last = (k * 0.2, field)
+        assert 'K = ' in logs['ctrl_bdot'] and 'law bdot_modified' in logs['ctrl_modified']
+
+
+# -- the graph against the core library ----------------------------------------------------------
+
+def test_graph_gives_the_core_librarys_omega_history_to_round_off(tmp_path, ros_env):
+    from gnc_core.detumble import paper_cases, simulate
+
+    from gnc_sim.orchestrator.recorder import read_csv
+    end_s = 300.0
+    document = yaml.safe_load((REPO / 'scenarios' / 'detumble-b.yaml').read_text())
+    document['sim_clock']['ros__parameters']['end_s'] = end_s
+    path = tmp_path / 'detumble-b-short.yaml'
+    path.write_text(yaml.safe_dump(document, sort_keys=False))
+    out = tmp_path / 'run'
+    proc = subprocess.run([sys.executable, '-m', 'gnc_sim.orchestrator', 'run', str(path),
+                           '--out', str(out), '--no-progress'], env=ros_env, capture_output=True,
+                          text=True, timeout=150)
+    assert proc.returncode == 0, proc.stderr[-3000:]
+    results = json.loads((out / 'results.json').read_text())
+    figures = results['figures']
+    rows = read_csv(out / 'attitude__state.csv')
+    assert len(rows) == 1501
+    omega = np.array([[float(r[f'angular_velocity_body_radps.{a}']) for a in 'xyz'] for r in rows])
+    t = np.array([int(r['header.stamp.sec']) + int(r['header.stamp.nanosec']) / NS for r in rows])
+    core = simulate.simulate(**dict(paper_cases.case_b(end_s / paper_cases.PERIOD),
+                                    control_period=0.2, record_interval=0.2))
+    assert np.allclose(core.history['t'], t, rtol=0, atol=1e-9)
+    difference = np.abs(np.linalg.norm(omega, axis=1) - np.linalg.norm(core.history['omega'][0],
+                                                                      axis=1))
+    assert difference.max() < 1e-13, difference.max()
+    assert np.abs(omega - core.history['omega'][0]).max() < 1e-10
+    # the figures and the recorded parameters
+    assert figures['initial_angular_momentum_kgm2ps'] == pytest.approx(0.36995, abs=1e-5)
+    assert figures['peak_dipole_sum_Am2'] == 6.0
+    assert figures['t95_orbits'] is None and figures['tF_orbits'] is None    # 300 s is too short
+    assert figures['final_rate_radps'] == pytest.approx(float(np.linalg.norm(omega[-1])), rel=1e-15)
+    p = figures['parameters']
+    assert p['law'] == 'rate_feedback' and p['plant_saturation'] == p['controller_saturation'] == 'clip'
+    assert p['gain_Nms'] == pytest.approx(float(core.gain[0]), rel=1e-15)
+    assert p['plant_control_period_s'] == p['controller_control_period_s'] == 0.2
+    assert p['controller_orbit_matches_plant'] is True
+    for key in ('plant_beta_m_rad', 'plant_raan_rad', 'plant_arg_lat0_rad', 'xi_m_for_gain_rad',
+                'plant_saturation', 'controller_saturation'):
+        assert key in p
+    assert (out / 'detumbling.png').stat().st_size > 10_000
+    assert len((out / 'omega_norm.csv').read_text().splitlines()) == 1502
+
+
+# -- figures (no ROS) ----------------------------------------------------------------------------
+
+def test_figures_on_a_synthetic_record(tmp_path):
+    """|omega| = e^(-t/tau): t95 = tau ln 20, tF = tau ln 1e4; constant dipole: E = 2.5 A m^2 tF."""
+    from detumble_ctrl import figures
+    tau, period = 100.0, 1000.0
+    nodes = {'sim_clock': {'package': 'gnc_sim', 'executable': 'sim_clock'},
+             'plant': {'package': 'attitude_plant', 'executable': 'attitude_plant'},
+             'ctrl': {'package': 'detumble_ctrl', 'executable': 'detumble_ctrl'}}
+    (tmp_path / 'scenario.yaml').write_text(yaml.safe_dump({'scenario': {'nodes': nodes}}))
+    (tmp_path / 'params').mkdir()
+    for name in ('plant', 'ctrl'):
+        (tmp_path / 'params' / f'{name}.yaml').write_text(yaml.safe_dump(
+            {name: {'ros__parameters': dict(CASE_B, orbit_period_s=period)}}))
+    states, commands = [], []
+    for k in range(0, 2001):
+        t_ns = k * 500_000_000
+        sec, nsec = divmod(t_ns, NS)
+        head = {'header.stamp.sec': str(sec), 'header.stamp.nanosec': str(nsec)}
+        w = math.exp(-t_ns / NS / tau)
+        states.append(dict(head, **{'angular_velocity_body_radps.x': repr(w),
+                                    'angular_velocity_body_radps.y': '0.0',
+                                    'angular_velocity_body_radps.z': '0.0',
+                                    'magnetic_field_body_t.x': '0.0',
+                                    'magnetic_field_body_t.y': '2e-05',
+                                    'magnetic_field_body_t.z': '0.0'}))
+        commands.append(dict(head, **{'dipole_body_am2.x': '1.0', 'dipole_body_am2.y': '-1.0',
+                                      'dipole_body_am2.z': '0.5'}))
+    out = figures.compute(tmp_path, {figures.STATE_TOPIC: states, figures.COMMAND_TOPIC: commands})
+    t95, t_f = tau * math.log(20.0), tau * math.log(1e4)
+    assert out['t95_orbits'] == pytest.approx(t95 / period, abs=2e-6)   # linear interpolation
+    assert out['tF_orbits'] == pytest.approx(t_f / period, abs=2e-6)
+    assert out['energy_Am2s'] == pytest.approx(2.5 * out['tF_orbits'] * period, rel=1e-12)
+    assert out['energy_total_Am2s'] == pytest.approx(2.5 * 1000.0, rel=1e-12)
+    assert out['peak_dipole_sum_Am2'] == 2.5
+    assert out['final_rate_field_angle_deg'] == pytest.approx(90.0)
+    assert out['parameters']['plant_period_s'] == period
+    assert (tmp_path / 'detumbling.png').exists()
