@@ -15,25 +15,15 @@ from pathlib import Path
 from typing import Any, Mapping
 
 import numpy as np
-import yaml
 
 from gnc_core.orbit.constants import constants_by_name
+from gnc_sim.orchestrator.rundir import node_parameters
 
 from orbit_plant import core
 
 NS_PER_S = 1_000_000_000
 SUFFIX = '/orbit_state'
 
-
-def _plant_params(run_dir: Path, node: str = 'orbit_plant') -> dict[str, Any]:
-    path = Path(run_dir) / 'params' / f'{node}.yaml'
-    if not path.exists():
-        return {}
-    document = yaml.safe_load(path.read_text()) or {}
-    for section in document.values():
-        if isinstance(section, dict) and 'ros__parameters' in section:
-            return section['ros__parameters'] or {}
-    return {}
 
 
 def states_from_rows(rows) -> tuple[np.ndarray, np.ndarray]:
@@ -48,7 +38,7 @@ def states_from_rows(rows) -> tuple[np.ndarray, np.ndarray]:
 
 def compute(run_dir, records: Mapping[str, list]) -> dict[str, Any]:
     run_dir = Path(run_dir)
-    params = _plant_params(run_dir)
+    params = node_parameters(run_dir, 'orbit_plant')
     constants = constants_by_name(str(params.get('constants', 'standard')))
     figures: dict[str, Any] = {'truth_model': str(params.get('truth_model', 'cowell')),
                                'constants': constants.name, 'reference': 'DOP853 rtol 1e-12 (scipy)'}

@@ -18,25 +18,13 @@ import math
 from pathlib import Path
 from typing import Any, Mapping
 
-import yaml
-
 from gnc_sim.demo import dynamics
+from gnc_sim.orchestrator.rundir import node_parameters
 
 STATE_TOPIC = '/demo/attitude_state'
 COMMAND_TOPIC = '/demo/dipole_command'
 NS_PER_S = 1_000_000_000
 
-
-def _node_params(run_dir: Path, node: str) -> dict[str, Any]:
-    """``ros__parameters`` of ``params/<node>.yaml`` ({} if the file is not there)."""
-    path = Path(run_dir) / 'params' / f'{node}.yaml'
-    if not path.exists():
-        return {}
-    document = yaml.safe_load(path.read_text()) or {}
-    for section in document.values():
-        if isinstance(section, dict) and 'ros__parameters' in section:
-            return section['ros__parameters'] or {}
-    return {}
 
 
 def _as_bool(value: Any) -> bool:
@@ -49,7 +37,7 @@ def _stamp_s(row: Mapping[str, Any]) -> float:
 
 def plant_and_controller(run_dir: Path) -> tuple[dynamics.PlantParams, dynamics.ControllerParams]:
     """The demo nodes' parameters as run (defaults where a file or key is missing)."""
-    p, c = _node_params(run_dir, 'plant'), _node_params(run_dir, 'controller')
+    p, c = node_parameters(run_dir, 'plant'), node_parameters(run_dir, 'controller')
     dp, dc = dynamics.PlantParams(), dynamics.ControllerParams()
     plant = dynamics.PlantParams(
         inertia_kgm2=float(p.get('inertia_kgm2', dp.inertia_kgm2)),

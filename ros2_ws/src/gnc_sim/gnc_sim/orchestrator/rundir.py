@@ -86,11 +86,29 @@ def create(scenario: Scenario, out: Path) -> dict[str, Path]:
         (out / 'fastdds.xml').write_text(FASTDDS_PROFILE)
     files = {}
     for name in [n.name for n in scenario.nodes] + [RECORDER_NAME]:
-        path = out / 'params' / f'{name}.yaml'
+        path = params_path(out, name)
         document = {name: {'ros__parameters': scenario.node_params(name)}}
         path.write_text(yaml.safe_dump(document, sort_keys=False))
         files[name] = path
     return files
+
+
+def params_path(out: Path, node: str) -> Path:
+    return Path(out) / 'params' / f'{node}.yaml'
+
+
+def node_parameters(out: Path, node: str) -> dict:
+    """The ``ros__parameters`` a node of the run in ``out`` was started with ({} if none).
+
+    For a scenario's figures function, which gets the run folder: the values as run, with the
+    seed and every default the scenario filled in.
+    """
+    path = params_path(out, node)
+    if not path.exists():
+        return {}
+    document = yaml.safe_load(path.read_text()) or {}
+    section = document.get(node) or {}
+    return section.get('ros__parameters') or {}
 
 
 def log_path(out: Path, node: str) -> Path:
