@@ -1,18 +1,15 @@
-"""The attitude plant node (attitude_plant) and its functional core.
+"""The attitude plant node (attitude_plant); its physics (gnc_core.attitude.plant.SpacecraftPlant)
+is tested without ROS in tests/test_attitude_plant.py.
 
-Core (no ROS): the sub-step rule is gnc_core.detumble.simulate's; torque-free motion conserves
-energy and inertial angular momentum. Node (real processes over DDS, a real sim clock): bad
-parameters exit 2 naming the parameter; a scripted controller in this process sends good, NaN,
-over-saturated, stale and ahead-of-time commands at a 0.4 s control period on a 0.2 s clock, and
-the plant's states must equal its core advanced with the dipoles it should have applied.
+Node (real processes over DDS, a real sim clock): bad parameters exit 2 naming the parameter; a
+scripted controller in this process sends good, NaN, over-saturated, stale and ahead-of-time
+commands at a 0.4 s control period on a 0.2 s clock, and the plant's states must equal its core
+advanced with the dipoles it should have applied.
 """
 
 from __future__ import annotations
 
-import math
-
 import numpy as np
-import pytest
 
 from _attitude_graph import NS, Processes, GraphTester, clock_params, stamp_ns, vec
 
@@ -22,90 +19,12 @@ CASE_B = {'inertia_kgm2': [0.33, 0.37, 0.35], 'initial_rate_radps': [0.604, -0.7
 
 
 def plant_model(params: dict):
-    from attitude_plant import core, node
+    """The plant core the node builds from these parameters (gnc_core's SpacecraftPlant)."""
+    from attitude_plant import node
+    from gnc_core.attitude.plant import SpacecraftPlant
     c = node.plant_config(dict(params))
-    return core.AttitudePlantModel(c['inertia'], c['omega0'], c['q0'], c['orbit'],
-                                   c['step_angle'], c['max_step']), c
-
-
-# -- core --------------------------------------------------------------------------------------
-
-def test_substep_rule_is_the_core_simulations():
-    model, _ = plant_model(CASE_B)
-    rate = float(np.linalg.norm(CASE_B['initial_rate_radps']))   # 1.0440 rad/s
-    assert model.substeps(0.2) == math.ceil(0.2 * rate / 0.1) == 3
-    assert model.substeps(1.0) == 11
-    slow = model.state.copy()
-    slow[:3] *= 1e-3
-    assert model.substeps(1.0, slow) == 1 and model.substeps(20.0, slow) == 4   # max_step 5 s
-
-
-def test_scalar_derivative_is_the_core_composition_to_round_off():
-    """core.scalar_derivative (speed) against rigid_body.state_derivative + rotate + torque."""
-    from attitude_plant import core
-    from gnc_core.attitude import quaternion as quat
-    rng = np.random.default_rng(4)
-    inertia = core.inertia_tensor([0.33, 0.02, -0.01, 0.02, 0.37, 0.005, -0.01, 0.005, 0.35])
-    inverse = np.linalg.inv(inertia)
-    rows = lambda a: tuple(tuple(float(v) for v in r) for r in a)  # noqa: E731
-    for _ in range(200):
-        y = np.concatenate([rng.normal(0, 1, 3), quat.normalize(rng.normal(0, 1, 4))])
-        m, b_orbit = rng.normal(0, 2, 3), rng.normal(0, 3e-5, 3)
-        rate = rng.uniform(0, 2e-3)
-        b_body = quat.rotate(y[3:7], b_orbit)
-        expected = core.rb.state_derivative(y, core.rb.magnetic_torque(m, b_body), inertia,
-                                            inverse, rate)
-        got = core.scalar_derivative(y.tolist(), m.tolist(), b_orbit.tolist(), rows(inertia),
-                                     rows(inverse), rate)
-        assert np.allclose(got, expected, rtol=1e-13, atol=1e-15)
-
-
-def test_torque_free_motion_conserves_energy_momentum_and_unit_quaternion():
-    from gnc_core.attitude import quaternion as quat
-    from gnc_core.attitude import rigid_body as rb
-    model, c = plant_model(dict(CASE_B, neglect_field_rotation=True))   # inertial orbit frame
-    inertia = c['inertia']
-    h0 = inertia @ model.omega
-    energy0 = rb.kinetic_energy(model.omega, inertia)
-    model.start(0)
-    for k in range(1, 601):
-        model.advance(k * NS // 5, np.zeros(3))      # 120 s at 0.2 s ticks, 3 sub-steps each
-    h_inertial = quat.to_dcm(model.quaternion).T @ (inertia @ model.omega)
-    q0 = np.asarray(CASE_B['initial_quaternion']) / np.linalg.norm(CASE_B['initial_quaternion'])
-    h_inertial0 = quat.to_dcm(q0).T @ h0
-    # measured: 2e-11 in energy, 5e-9 in |h| (0.1 rad per RK4 step, 1.04 rad/s, 120 s)
-    assert abs(rb.kinetic_energy(model.omega, inertia) / energy0 - 1.0) < 1e-9
-    assert np.max(np.abs(h_inertial - h_inertial0)) < 2e-8 * np.linalg.norm(h0)
-    assert abs(np.linalg.norm(model.quaternion) - 1.0) < 1e-15
-
-
-def test_plant_core_agrees_with_gnc_core_attitude_plant():
-    """The node's core (scalar derivative, integer-ns time) against gnc_core.attitude.plant (the
-    core library's own ZOH plant, numpy composition) on case B, 0.2 s holds for 120 s."""
-    plant_module = pytest.importorskip('gnc_core.attitude.plant')
-    from gnc_core.attitude import field as geomag
-    model, c = plant_model(CASE_B)
-    o = c['orbit']
-    reference = plant_module.AttitudePlant(
-        c['omega0'], c['q0'], np.diag(c['inertia']), radius=o.radius_m, period=o.period_s,
-        inclination=o.inclination_rad, raan=o.raan_rad, beta_m=o.beta_m_rad,
-        arg_lat0=o.arg_lat0_rad, dipole_model=geomag.PAPER_DIPOLE)
-    rng = np.random.default_rng(7)
-    model.start(0)
-    for k in range(1, 601):
-        dipole = rng.uniform(-2.0, 2.0, 3)
-        model.advance(k * 200_000_000, dipole)
-        reference.advance(0.2, dipole[None, :])
-    assert np.max(np.abs(model.state - reference.state[0])) < 1e-12
-
-
-def test_core_rejects_bad_inertia():
-    from attitude_plant import core
-    for bad in ([0.33, -0.37, 0.35], [0.33, 0.01, 0, 0, 0.37, 0, 0, 0, 0.35], [1.0, 1.0]):
-        with pytest.raises(ValueError):
-            core.inertia_tensor(bad)
-    assert np.allclose(core.inertia_tensor([1, 0.1, 0, 0.1, 2, 0, 0, 0, 2.5]),
-                       [[1, 0.1, 0], [0.1, 2, 0], [0, 0, 2.5]])
+    return SpacecraftPlant(c['inertia'], c['omega0'], c['q0'], c['orbit'], c['step_angle'],
+                           c['max_step']), c
 
 
 # -- node: start-up ----------------------------------------------------------------------------

@@ -1,7 +1,7 @@
 """Attitude plant (``ros2 run attitude_plant attitude_plant``, node ``attitude_plant``).
 
 A rigid spacecraft on the paper's circular orbit in the tilted-dipole field (Avanzini &
-Giulietti, JGCD 2012, Eqs. (3)-(7)); physics in :mod:`attitude_plant.core` over ``gnc_core``.
+Giulietti, JGCD 2012, Eqs. (3)-(7)); physics in :mod:`gnc_core.attitude.plant` (``SpacecraftPlant``).
 
 Topics (all DATA_QOS: reliable, transient-local):
 
@@ -52,6 +52,7 @@ import math
 import numpy as np
 from rclpy.node import Node
 
+from gnc_core.attitude import plant
 from gnc_sim import lockstep
 from gnc_sim.lockstep import ParameterError
 
@@ -122,8 +123,8 @@ class AttitudePlant(Node):
         from sensor_msgs.msg import MagneticField
         self.config = plant_config(self)
         c = self.config
-        self.model = core.AttitudePlantModel(c['inertia'], c['omega0'], c['q0'], c['orbit'],
-                                             c['step_angle'], c['max_step'])
+        self.model = plant.SpacecraftPlant(c['inertia'], c['omega0'], c['q0'], c['orbit'],
+                                           c['step_angle'], c['max_step'])
         self.period_ns = c['control_period_ns']
         self.held = np.zeros(3)                  # dipole applied now [A m^2, body]
         self.held_stamp_ns: int | None = None    # stamp of the command being held

@@ -14,10 +14,10 @@ import numpy as np
 from rclpy.node import Node
 
 from gnc_core.attitude import field as geomag
+from gnc_core.attitude import plant
+from gnc_core.detumble.simulate import orbit_period
 from gnc_sim import lockstep
 from gnc_sim.lockstep import ParameterError
-
-from . import core
 
 PAPER_MOMENTS = [0.33, 0.37, 0.35]        # kg m^2, Table 1
 NS_PER_S = lockstep.NS_PER_S
@@ -65,12 +65,12 @@ def declare_inertia(node: Node) -> np.ndarray:
                            'positive definite')
     values = finite_list('inertia_kgm2', raw, (3, 9))
     try:
-        return core.inertia_tensor(values)
+        return plant.inertia_tensor(values)
     except ValueError as exc:
         raise ParameterError('inertia_kgm2', str(exc)) from None
 
 
-def declare_orbit(node: Node) -> core.OrbitConfig:
+def declare_orbit(node: Node) -> plant.OrbitConfig:
     """The circular orbit and tilted dipole of the paper; the unstated angles are parameters."""
     def num(name, default, text, **bounds):
         return lockstep.number(name, get(node, name, default, text), **bounds)
@@ -80,11 +80,11 @@ def declare_orbit(node: Node) -> core.OrbitConfig:
     altitude = num('orbit_altitude_m', -1.0, 'Altitude of the circular orbit above a 6371 km '
                    'Earth radius [m] (paper: 650 km); negative = use orbit_radius_m')
     if altitude >= 0.0:
-        radius = core.EARTH_RADIUS_M + altitude
+        radius = plant.EARTH_RADIUS_M + altitude
     period = num('orbit_period_s', 5855.0, 'Orbit period [s] (paper, Table 1: 5855 s); 0 = '
                  'Keplerian period of the radius', minimum=0.0)
     if period == 0.0:
-        period = core.keplerian_period(radius)
+        period = orbit_period(radius)
     inclination = num('inclination_deg', 65.0, 'Orbit inclination [deg] (paper: 11 deg case A, '
                       '65 deg cases B and C)', minimum=0.0)
     if inclination > 180.0:
@@ -111,7 +111,7 @@ def declare_orbit(node: Node) -> core.OrbitConfig:
         "Paper's case A*: the field in the orbit frame is frozen at its t = 0 value and the "
         'orbit frame is taken as inertial'))
     model = geomag.DipoleModel(moment, math.radians(tilt), earth_rate)
-    return core.OrbitConfig(radius, period, math.radians(inclination), math.radians(raan),
+    return plant.OrbitConfig(radius, period, math.radians(inclination), math.radians(raan),
                             math.radians(beta_m), math.radians(arg_lat0), model, frozen)
 
 

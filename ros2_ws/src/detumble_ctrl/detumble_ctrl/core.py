@@ -56,7 +56,7 @@ class Design:
 def design(inertia, orbit, law: str, gain_nms: float = 0.0, gain_scale: float = 1.0,
            gain_xi: str = 'initial', gain_xi_deg: float = 0.0, mean_field_t: float = 0.0,
            max_dipole: float = 2.0, saturation: str = 'clip') -> Design:
-    """The controller's gains from the inertia (3, 3), an ``attitude_plant.core.OrbitConfig``."""
+    """The controller's gains from the inertia (3, 3), a ``gnc_core.attitude.plant.OrbitConfig``."""
     if law not in LAWS:
         raise ValueError(f'law must be one of {LAWS}, got {law!r}')
     if gain_xi == 'initial':

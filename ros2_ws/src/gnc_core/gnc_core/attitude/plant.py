@@ -1,33 +1,125 @@
-"""Attitude plant on a circular orbit, for a node that advances it between dipole commands.
+"""Attitude plant on a circular orbit, advanced between dipole commands (zero-order hold).
 
 Rigid body (3)-(7) of Avanzini & Giulietti (JGCD 2012) in the tilted-dipole field (5), with a
-dipole held constant over each :meth:`AttitudePlant.advance` (zero-order hold). It uses the same
-RK4 step rule as :func:`gnc_core.detumble.simulate.simulate` with a control period (the hold
-interval divided into ``ceil(interval / min(max_step, step_angle / max|w|))`` equal steps, the
-quaternion rescaled after each), so a node built on it reproduces the batch simulation to
-round-off. Batched over N spacecraft; SI units; frames as in :mod:`gnc_core.attitude.field`.
+dipole held constant over each advance. Both plants here use the step rule of
+:func:`gnc_core.detumble.simulate.simulate` with a control period (:func:`substep_count`: the hold
+interval divided into ``ceil(interval / min(max_step, step_angle / |w|max, interval))`` equal RK4
+steps, the quaternion rescaled after each), so a node built on them reproduces the batch
+simulation to round-off. SI units; frames as in :mod:`gnc_core.attitude.field`.
+
+- :class:`AttitudePlant`: N spacecraft, numpy composition of :mod:`rigid_body`, time in float s.
+- :class:`SpacecraftPlant`: ONE spacecraft for a node: time in integer ns (the lockstep clock's),
+  the derivative on Python floats (:func:`gnc_core.attitude.scalar.derivative`, ~16x faster than
+  the numpy composition for one spacecraft; the two plants agree to round-off, a test), and the
+  orbit either the circular orbit of an :class:`OrbitConfig` (Eq. (5)) or sampled orbit states
+  (r, v) in ECI from an orbit plant, joined by the cubic Hermite arc (:func:`hermite`,
+  :func:`orbit_field`).
 """
 
 from __future__ import annotations
 
 import math
+from dataclasses import dataclass
 
 import numpy as np
 
 from . import field as geomag
 from . import quaternion as quat
 from . import rigid_body as rb
+from . import scalar
 from .checks import finite_array, positive_array
+
+# The paper's orbit: 650 km altitude, r_c = 7021 km, i.e. a mean Earth radius of 6371 km.
+EARTH_RADIUS_M = 6371.0e3
+NS_PER_S = 1_000_000_000
+
+
+def inertia_tensor(values) -> np.ndarray:
+    """Inertia (3, 3) kg m^2 in body axes from 3 principal moments or 9 row-major entries.
+
+    Raises ValueError (finite, symmetric, positive definite, triangle inequality: the checks of
+    :func:`gnc_core.attitude.rigid_body.validate_inertia`).
+    """
+    array = np.asarray(values, dtype=float)
+    if array.shape == (3,):
+        return rb.inertia_from_principal(array)
+    if array.shape == (9,):
+        return rb.validate_inertia(array.reshape(3, 3))
+    raise ValueError(f'must be 3 principal moments or 9 row-major tensor entries, got {array.size} numbers')
+
+
+def substep_count(interval: float, fastest: float, step_angle: float, max_step: float) -> int:
+    """Equal RK4 sub-steps over ``interval`` (s) at the fastest rate |w| (rad/s): the step is
+    ``min(max_step, step_angle / |w|, interval)`` (``step_angle`` 0: ``min(max_step, interval)``)."""
+    h = max_step
+    if step_angle > 0.0:
+        h = min(h, step_angle / max(fastest, 1e-30))
+    h = min(h, interval)
+    return max(1, math.ceil(interval / h - 1e-9))
+
+
+@dataclass(frozen=True)
+class OrbitConfig:
+    """Circular orbit and tilted dipole of the paper, every unstated angle explicit (SI, rad).
+
+    ``beta_m``: right ascension at t = 0 of the geomagnetic equator's node on the equator;
+    ``raan``: the orbit's node; ``arg_lat0``: initial orbit phase from the node (argument of
+    latitude); see ``gnc_core.attitude.field``. ``neglect_field_rotation``: the paper's case A*
+    (b_O frozen at its t = 0 value, orbit frame taken as inertial).
+    """
+
+    radius_m: float
+    period_s: float
+    inclination_rad: float
+    raan_rad: float
+    beta_m_rad: float
+    arg_lat0_rad: float
+    model: geomag.DipoleModel
+    neglect_field_rotation: bool = False
+
+    @property
+    def orbit_rate(self) -> float:
+        """Omega (rad/s) of the orbit (the gain (30) uses it also when the field is frozen)."""
+        return 2.0 * math.pi / self.period_s
+
+    @property
+    def dynamics_rate(self) -> float:
+        """Rate (rad/s) of the orbit frame in the kinematics (7): 0 for case A*."""
+        return 0.0 if self.neglect_field_rotation else self.orbit_rate
+
+    def field_model(self) -> geomag.CircularOrbitField:
+        """Eq. (5) on this orbit (frozen for case A*: no orbital motion, no Earth rotation)."""
+        model = self.model
+        if self.neglect_field_rotation:
+            model = geomag.DipoleModel(model.moment, model.tilt, 0.0)
+        return geomag.CircularOrbitField(self.radius_m, self.dynamics_rate, self.inclination_rad,
+                                         self.beta_m_rad, self.raan_rad, self.arg_lat0_rad, model)
+
+    def xi_m(self, t_s: float = 0.0) -> float:
+        """Inclination xi_m (rad) of the orbit on the geomagnetic equator at time t (s)."""
+        xi, _, _ = geomag.magnetic_geometry(t_s, self.inclination_rad, self.beta_m_rad,
+                                            self.raan_rad, self.model)
+        return float(xi)
+
+    def as_dict(self) -> dict:
+        return {
+            'radius_m': self.radius_m, 'period_s': self.period_s,
+            'orbit_rate_radps': self.orbit_rate, 'inclination_rad': self.inclination_rad,
+            'raan_rad': self.raan_rad, 'beta_m_rad': self.beta_m_rad,
+            'arg_lat0_rad': self.arg_lat0_rad, 'dipole_moment_Tm3': self.model.moment,
+            'dipole_tilt_rad': self.model.tilt, 'earth_rate_radps': self.model.earth_rate,
+            'neglect_field_rotation': self.neglect_field_rotation,
+        }
 
 
 class AttitudePlant:
     """State [w_B (rad/s, absolute), Q_BO] of N spacecraft and the time t (s) since the start.
 
-    ``moments`` principal inertia (3,) kg m^2; orbit ``radius`` (m), ``period`` (s),
-    ``inclination``, ``raan``, ``beta_m``, ``arg_lat0`` (rad, scalar or (N,), as in
-    :class:`gnc_core.attitude.field.CircularOrbitField`); ``neglect_field_rotation`` freezes b_O and
-    makes the orbit frame inertial (the paper's case A*). ``step_angle`` (rad) and ``max_step`` (s)
-    set the integration step.
+    ``moments`` principal inertia (3,) kg m^2 (a full tensor: :class:`SpacecraftPlant`); orbit
+    ``radius`` (m), ``period`` (s), ``inclination``, ``raan``, ``beta_m``, ``arg_lat0`` (rad,
+    scalar or (N,), as in :class:`gnc_core.attitude.field.CircularOrbitField`);
+    ``neglect_field_rotation`` freezes b_O and makes the orbit frame inertial (the paper's case A*).
+    ``step_angle`` (rad) and ``max_step`` (s) set the integration step.
     """
 
     def __init__(self, omega0, q0, moments, *, radius, period, inclination, raan=0.0, beta_m=0.0, arg_lat0=0.0,
@@ -74,8 +166,7 @@ class AttitudePlant:
         interval = float(positive_array('interval', interval))
         dipole = finite_array('dipole_body', dipole_body, last_dim=3)
         fastest = float(np.max(np.linalg.norm(self.omega_body, axis=-1)))
-        step = min(self.max_step, self.step_angle / max(fastest, 1e-30), interval)
-        substeps = max(1, math.ceil(interval / step - 1e-9))
+        substeps = substep_count(interval, fastest, self.step_angle, self.max_step)
         h = interval / substeps
 
         def derivative(t, state):
@@ -86,3 +177,150 @@ class AttitudePlant:
         for index in range(substeps):
             state = rb.normalize_state(rb.rk4_step(derivative, t0 + index * h, state, h))
         self.state, self.t = state, t0 + interval
+
+
+class SpacecraftPlant:
+    """One rigid spacecraft on an orbit, advanced tick to tick (integer ns) with a held dipole.
+
+    ``inertia``: 3 principal moments, 9 row-major entries or (3, 3) (kg m^2, body axes;
+    :func:`inertia_tensor`);
+    ``omega0`` (rad/s, absolute, body), ``q0`` (Q_BO, scalar last, normalised here); ``orbit``:
+    the circular orbit and dipole (:class:`OrbitConfig`); ``step_angle`` (rad, 0 = fixed step
+    ``max_step``) and ``max_step`` (s): :func:`substep_count`. State ``[omega_B, Q_BO]`` (7,).
+    Call :meth:`start` with the first time, then :meth:`advance` to each next time. The orbit is
+    Eq. (5) of ``orbit`` unless ``orbit_sample`` (t [s], r_eci [m], v_eci [m/s]) at ``t_ns`` is set
+    and :meth:`advance` gets ``orbit_end``: then the field is the same Earth-fixed dipole at the
+    ECI positions of the Hermite arc between the two samples (:func:`orbit_field`).
+    """
+
+    def __init__(self, inertia, omega0, q0, orbit: OrbitConfig, step_angle: float = 0.1,
+                 max_step: float = 5.0) -> None:
+        self.inertia = inertia_tensor(np.asarray(inertia, dtype=float).reshape(-1))
+        self.inertia_inverse = np.linalg.inv(self.inertia)
+        omega = np.asarray(omega0, dtype=float)
+        if omega.shape != (3,) or not np.all(np.isfinite(omega)):
+            raise ValueError('omega0 must be 3 finite numbers (rad/s)')
+        self.orbit = orbit
+        self.field = orbit.field_model()
+        self.rate = orbit.dynamics_rate
+        self.step_angle = float(step_angle)
+        self.max_step = float(max_step)
+        self.state = np.concatenate([omega, quat.normalize(q0)])
+        self._inertia_rows = scalar.rows(self.inertia)
+        self._inverse_rows = scalar.rows(self.inertia_inverse)
+        self.t_ns: int | None = None
+        self.substeps_taken = 0
+        # orbit from an orbit plant: (t [s], r_eci [m], v_eci [m/s]) at self.t_ns, else None
+        self.orbit_sample: tuple[float, np.ndarray, np.ndarray] | None = None
+
+    # -- outputs -------------------------------------------------------------------------------
+    def field_body(self, t_s: float, state: np.ndarray | None = None) -> np.ndarray:
+        """b_B (T): the field in the orbit frame rotated into body axes by Q_BO. Orbit from the
+        parameters: Eq. (5); from an orbit state (``self.orbit_sample``, at t_s): the dipole at
+        that ECI position (:func:`orbit_field`)."""
+        y = self.state if state is None else state
+        if self.orbit_sample is not None:
+            b_orbit = orbit_field(np.array([t_s]), *self.orbit_sample[1:], self.orbit)[0][0]
+        else:
+            b_orbit = self.field.field(t_s)
+        return quat.rotate(y[3:7], b_orbit)
+
+    @property
+    def omega(self) -> np.ndarray:
+        return self.state[:3]
+
+    @property
+    def quaternion(self) -> np.ndarray:
+        return self.state[3:7]
+
+    # -- dynamics ------------------------------------------------------------------------------
+    def substeps(self, dt: float, y: np.ndarray | None = None) -> int:
+        """Number of equal RK4 sub-steps over dt (s) from the state y (default now)."""
+        y = self.state if y is None else y
+        fastest = float(np.sqrt(np.sum(y[:3] ** 2)))
+        return substep_count(dt, fastest, self.step_angle, self.max_step)
+
+    def start(self, t_ns: int) -> None:
+        self.t_ns = int(t_ns)
+
+    def advance(self, t_ns: int, dipole, orbit_end=None) -> None:
+        """Integrate from self.t_ns to t_ns (integer ns) with the dipole held (A m^2, body).
+
+        ``orbit_end``: (r_eci, v_eci) at t_ns when the orbit comes from an orbit plant (then
+        ``orbit_sample`` holds the state at self.t_ns): position and velocity between the two are
+        the cubic Hermite interpolant, the orbit frame and its rate |r x v| / r^2 follow them.
+        """
+        if self.t_ns is None:
+            raise RuntimeError('advance() before start()')
+        if t_ns <= self.t_ns:
+            raise ValueError(f'cannot integrate backwards or by zero: {self.t_ns} -> {t_ns} ns')
+        m = tuple(float(v) for v in dipole)
+        t0 = self.t_ns / NS_PER_S
+        t1 = t_ns / NS_PER_S
+        n = self.substeps(t1 - t0)
+        h = (t1 - t0) / n
+        y = self.state
+        inertia, inverse = self._inertia_rows, self._inverse_rows
+        arc = None
+        if orbit_end is not None:
+            if self.orbit_sample is None:
+                raise RuntimeError('advance(orbit_end=...) without an orbit sample at the start')
+            arc = (t0, self.orbit_sample[1], self.orbit_sample[2], t1,
+                   np.asarray(orbit_end[0], dtype=float), np.asarray(orbit_end[1], dtype=float))
+        for index in range(n):
+            start = t0 + index * h
+            # b_O (and Omega) at the RK4 stage times start, start + h/2, start + h: they do not
+            # depend on the attitude state
+            times = np.array([start, start + 0.5 * h, start + h])
+            if arc is None:
+                stages, rates = self.field.field(times).tolist(), [self.rate] * 3
+            else:
+                r, v = hermite(times, *arc)
+                stage_fields, stage_rates = orbit_field(times, r, v, self.orbit)
+                stages, rates = stage_fields.tolist(), stage_rates.tolist()
+            fields = {start: (stages[0], rates[0]), start + 0.5 * h: (stages[1], rates[1]),
+                      start + h: (stages[2], rates[2])}
+
+            def rhs(time, state):
+                b_orbit, rate = fields[time]
+                return np.array(scalar.derivative(state.tolist(), m, b_orbit, inertia, inverse, rate))
+
+            y = rb.rk4_step(rhs, start, y, h)
+            y[3:7] /= np.sqrt(np.sum(y[3:7] ** 2))
+        if not np.all(np.isfinite(y)):
+            raise FloatingPointError(f'non-finite attitude state after integrating to {t1} s')
+        self.state = y
+        self.t_ns = int(t_ns)
+        self.substeps_taken += n
+        if arc is not None:
+            self.orbit_sample = (t1, arc[4], arc[5])
+
+
+def hermite(t, t0, r0, v0, t1, r1, v1):
+    """Cubic Hermite position (..., 3) m and velocity (..., 3) m/s at times t (s) between the
+    orbit states (r0, v0) at t0 and (r1, v1) at t1 (ECI). Its error on a circular orbit is about
+    r (Omega dt)^4 / 384: 3e-11 m for 0.2 s on the paper's orbit."""
+    dt = t1 - t0
+    s = ((np.asarray(t, dtype=float) - t0) / dt)[..., None]
+    h00, h10 = 2 * s**3 - 3 * s**2 + 1, s**3 - 2 * s**2 + s
+    h01, h11 = -2 * s**3 + 3 * s**2, s**3 - s**2
+    d00, d10 = (6 * s**2 - 6 * s) / dt, 3 * s**2 - 4 * s + 1
+    d01, d11 = (-6 * s**2 + 6 * s) / dt, 3 * s**2 - 2 * s
+    position = h00 * r0 + h10 * dt * v0 + h01 * r1 + h11 * dt * v1
+    velocity = d00 * r0 + d10 * v0 + d01 * r1 + d11 * v1
+    return position, velocity
+
+
+def orbit_field(t, position_eci, velocity_eci, orbit: OrbitConfig):
+    """(b_O (..., 3) T, Omega (...,) rad/s) at ECI positions/velocities and times t (s): the same
+    Earth-fixed tilted dipole as Eq. (5) (``gnc_core.attitude.field.field_eci``, right ascension
+    of its pole beta_m - pi/2 + earth_rate t) in the orbit frame of (r, v)
+    (``orbit_frame_from_eci``), and the orbit frame's rate |r x v| / r^2 about -y_O (its
+    rotation about x_O, from out-of-plane forces, is neglected: ~1e-7 rad/s for J2)."""
+    r = np.asarray(position_eci, dtype=float)
+    v = np.asarray(velocity_eci, dtype=float)
+    frame = geomag.orbit_frame_from_eci(r, v)
+    b_eci = geomag.field_eci(r, t, orbit.beta_m_rad, orbit.model)
+    b_orbit = np.einsum('...ij,...j->...i', frame, b_eci)
+    rate = np.linalg.norm(np.cross(r, v), axis=-1) / np.sum(r * r, axis=-1)
+    return b_orbit, rate
