@@ -9,6 +9,8 @@
 
   <exec_depend>rclpy</exec_depend>
   <exec_depend>gnc_msgs</exec_depend>
+  <exec_depend>gnc_core</exec_depend>
+  <exec_depend>gnc_sim</exec_depend>
 
   <test_depend>python3-pytest</test_depend>
 

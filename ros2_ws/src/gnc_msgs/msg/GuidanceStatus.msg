@@ -15,3 +15,8 @@ float64 solve_wall_time_s
 uint32 generations
 # Process model used for prediction ("paper", "first_order", "cowell", ...).
 string process_model
+# True when the command published for this horizon is the reference impulse u_d instead of a
+# solve (no state within the timeout, no feasible candidate, a failed solve).
+bool fallback
+# Why, when fallback is true (the error the node also logged); empty otherwise.
+string message

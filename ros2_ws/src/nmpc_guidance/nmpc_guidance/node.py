@@ -1,0 +1,413 @@
+"""NMPC guidance (``ros2 run nmpc_guidance nmpc_guidance``, node ``guidance``): Algorithm 1 of the NMPC paper.
+
+At start-up it designs (``gnc_core.guidance.reference.design_reference``) or loads the smooth
+N-impulse reference X_d(t), u_d. Then, as a lockstep participant:
+
+- at each impulse's decision tick (the first tick at or after t_k - burn/2 - decision_lead_s) it
+  parks the tick until both gnc_msgs/OrbitState stamped at that tick (``/servicer/orbit_state``,
+  ``/target/orbit_state``, frame 'eci') have arrived, solves the horizon problem with the GA
+  (``nmpc_guidance.core``: (29) for k = 1..N-2, (31) for k = N-1, the velocity match for k = N),
+  publishes gnc_msgs/ImpulseCommand on ``/servicer/impulse_command`` (stamp = the state it
+  answers, burn_start, burn_duration_s, delta_v in ECI) and gnc_msgs/GuidanceStatus on
+  ``/guidance/status``, and only then acknowledges the tick, so the command is at the plant before
+  the clock moves on and its burn starts;
+- every other tick is acknowledged at once.
+
+Bad input: a state with NaN/Inf, inside the Earth or unbound, for another spacecraft than its
+topic's, in another frame than 'eci', or stamped before the newest one received (out of order) is
+rejected with a logged error. If the states of a decision tick have not arrived within
+``state_timeout_s`` of wall time, the node logs an error, publishes a status with ``fallback``
+true and the reference impulse as the command, and acknowledges. A horizon without a feasible
+candidate (the reference not reachable in the horizon) or a failed solve falls back in the same
+way. Bad parameters (weights not symmetric positive definite, bad GA settings, ...) are refused at
+start-up naming the parameter (exit code 2).
+
+Parameters (all read-only; units in each description): see ``guidance_config``.
+"""
+
+from __future__ import annotations
+
+import json
+import time
+
+import numpy as np
+from rclpy.node import Node
+
+from gnc_core.guidance import ga, nmpc
+from gnc_core.guidance.prediction import MODELS, ProcessModel
+from gnc_core.guidance.reference import DEFAULT_FLOOR_ALTITUDE_M, ReferenceRefused, SmoothReference
+from gnc_core.orbit.constants import CONSTANT_SETS, constants_by_name
+from gnc_sim import lockstep
+from gnc_sim.lockstep import ParameterError
+
+from nmpc_guidance import core
+
+STATE_TOPIC = '/{}/orbit_state'
+COMMAND_TOPIC = '/{}/impulse_command'
+STATUS_TOPIC = '/guidance/status'
+FRAME = 'eci'
+SUM_MODES = nmpc.SUM_MODES
+REFERENCE_SOURCES = ('paper_example', 'file')
+STATE_HISTORY = 8            # states kept per spacecraft (by stamp)
+TIMEOUT_POLL_S = 0.05        # wall period of the state-timeout check
+
+
+def _string(name, value, choices=None):
+    if not isinstance(value, str):
+        raise ParameterError(name, f'must be a string, got {value!r}')
+    if choices is not None and value not in choices:
+        raise ParameterError(name, f'must be one of {", ".join(choices)}, got {value!r}')
+    return value
+
+
+def _boolean(name, value):
+    if not isinstance(value, bool):
+        raise ParameterError(name, f'must be true or false, got {value!r}')
+    return value
+
+
+def _positive_int(name, value, minimum=1):
+    value = lockstep.integer(name, value)
+    if value < minimum:
+        raise ParameterError(name, f'must be >= {minimum}, got {value!r}')
+    return value
+
+
+def _matrix(name, value, size):
+    """A weight matrix from n (diagonal) or n*n (row-major) numbers; symmetric positive definite."""
+    if not isinstance(value, list) or len(value) not in (size, size * size):
+        raise ParameterError(name, f'must be a list of {size} numbers (the diagonal) or {size * size} (the '
+                                   f'matrix, row by row), got {value!r}')
+    numbers = [lockstep.number(f'{name}[{i}]', v) for i, v in enumerate(value)]
+    matrix = np.diag(numbers) if len(numbers) == size else np.array(numbers).reshape(size, size)
+    if not np.allclose(matrix, matrix.T, rtol=0, atol=1e-12 * max(1.0, np.abs(matrix).max())):
+        raise ParameterError(name, 'must be symmetric')
+    low = float(np.linalg.eigvalsh(matrix).min())
+    if low <= 0:
+        raise ParameterError(name, f'must be positive definite (smallest eigenvalue {low!r})')
+    return matrix
+
+
+def _ga_settings(node, prefix, population, generations):
+    z = _positive_int(f'{prefix}.population', lockstep.declare(
+        node, f'{prefix}.population', population, 'GA population Z (Sec. 4.3; the paper: 20 before the last '
+        'horizon, 100 in the last)'), minimum=2)
+    d = _positive_int(f'{prefix}.generations', lockstep.declare(
+        node, f'{prefix}.generations', generations, 'GA generations D, the most it runs (the paper: 100 before the '
+        'last horizon, 200 in the last)'))
+    return z, d
+
+
+def guidance_config(node: Node) -> tuple[core.GuidanceConfig, dict]:
+    """Declare and validate the guidance parameters; returns the config and the reference parameters."""
+    declare, number = lockstep.declare, lockstep.number
+    model_name = _string('process_model', declare(
+        node, 'process_model', 'first_order', "Process model of the predictions: 'paper' (mean secular + "
+        "long-periodic, the paper's (25)), 'first_order' (mean secular + the full corrected first-order map) or "
+        "'cowell' (batch RK4 point mass + J2)"), MODELS)
+    constants = constants_by_name(_string('constants', declare(
+        node, 'constants', 'standard', 'Earth constant set: standard or paper (the NMPC paper, for reproduction); '
+        'must match the plant'), tuple(CONSTANT_SETS)))
+    burn = number('burn_duration_s', declare(
+        node, 'burn_duration_s', 30.0, 'Burn duration Delta t_burn of (24) [s]; every burn is centred on its '
+        'impulse time'), strictly_above=0.0)
+    cowell_step = number('cowell_step_s', declare(
+        node, 'cowell_step_s', 30.0, "Longest RK4 step of the 'cowell' process model [s]"), strictly_above=0.0)
+    model = ProcessModel(model_name, constants, burn, cowell_step)
+    u_max = number('u_max_mps2', declare(
+        node, 'u_max_mps2', 40.0, 'Bound |u| <= u_max of (29)/(31) on the burn acceleration [m/s^2]; an impulse '
+        'is at most u_max * burn_duration_s'), strictly_above=0.0)
+    dv_bound = number('correction_bound_mps', declare(
+        node, 'correction_bound_mps', 100.0, 'GA box on each ECI component of the correction to the reference '
+        'impulse [m/s]'), strictly_above=0.0)
+    factors = declare(node, 'final_horizon_factors', [0.5, 2.0],
+                      'GA box on the last horizon T_N, as factors (low, high) of the reference T_N [-]')
+    if not isinstance(factors, list) or len(factors) != 2:
+        raise ParameterError('final_horizon_factors', f'must be a list of 2 numbers, got {factors!r}')
+    factors = tuple(number(f'final_horizon_factors[{i}]', v) for i, v in enumerate(factors))
+    if not 0 < factors[0] < 1 < factors[1]:
+        raise ParameterError('final_horizon_factors', f'must satisfy 0 < low < 1 < high, got {list(factors)!r}')
+    horizon_zd = _ga_settings(node, 'ga.horizon', 20, 100)
+    final_zd = _ga_settings(node, 'ga.final', 100, 200)
+    rate = number('ga.crossover_rate', declare(
+        node, 'ga.crossover_rate', 0.8, 'Arithmetic crossover rate (Sec. 4.3.4) [-], in [0, 1]'), minimum=0.0)
+    if rate > 1:
+        raise ParameterError('ga.crossover_rate', f'must be <= 1, got {rate!r}')
+    pm0 = number('ga.mutation_base', declare(
+        node, 'ga.mutation_base', 0.3, 'PM0 of the mutation probability PM(d) = PM0 (1 + cos(pi d / D)) [-], in '
+        '[0, 0.5]'), minimum=0.0)
+    if pm0 > 0.5:
+        raise ParameterError('ga.mutation_base', f'must be <= 0.5 (so that PM <= 1), got {pm0!r}')
+    stall = _positive_int('ga.stall_generations', declare(
+        node, 'ga.stall_generations', 50, 'Stop after this many generations without improvement (Sec. 5)'))
+    polish = _boolean('polish', declare(
+        node, 'polish', False, "Refine the GA's best by Levenberg-Marquardt on the cost's residuals (not in the "
+        'paper; pair with shorter GA settings)'))
+    settings = {}
+    for name, (z, d) in (('ga.horizon', horizon_zd), ('ga.final', final_zd)):
+        try:
+            settings[name] = ga.GASettings(population=z, generations=d, crossover_rate=rate, mutation_base=pm0,
+                                           stall_generations=stall)
+        except ValueError as exc:
+            raise ParameterError(name, str(exc)) from None
+    weights = {}
+    for kind, q, r in (('tracking', [1.0] * 6, [10.0] * 3), ('final', [0.01] * 6, [0.1] * 3)):
+        weights[f'{kind}.Q'] = _matrix(f'weights.{kind}.Q', declare(
+            node, f'weights.{kind}.Q', q, f'Q of the {kind} horizon(s), on the state error [km, km/s] (paper units): '
+            '6 numbers (diagonal) or 36 (row-major); symmetric positive definite'), 6)
+        weights[f'{kind}.R'] = _matrix(f'weights.{kind}.R', declare(
+            node, f'weights.{kind}.R', r, f'R of the {kind} horizon(s), on the control correction du [km/s^2] (paper '
+            'units): 3 or 9 numbers; symmetric positive definite'), 3)
+    weights['final.H'] = _matrix('weights.final.H', declare(
+        node, 'weights.final.H', [10.0] * 6, 'H of the last horizon, on the servicer-target difference at t_N '
+        '[km, km/s] (paper units): 6 or 36 numbers; symmetric positive definite'), 6)
+    n_nodes = _positive_int('n_nodes', declare(
+        node, 'n_nodes', 16, 'Midpoint-rule nodes of the horizon average of (28) (sum_mode mean)'))
+    sum_mode = _string('sum_mode', declare(
+        node, 'sum_mode', 'mean', "'mean' (time average of (28)/(30), keeps H dominant) or 'samples' (the "
+        'literal sum over the T_s = 0.1 s samples)'), SUM_MODES)
+    final_impulse = _string('final_impulse', declare(
+        node, 'final_impulse', 'feedback', "Last (velocity-matching) impulse: 'feedback' (from the states at its "
+        "burn start) or 'predicted' (as the last horizon's solve predicted it)"), core.FINAL_IMPULSE_MODES)
+    lead = number('decision_lead_s', declare(
+        node, 'decision_lead_s', 0.0, 'Decide this long before each planned burn start t_k - burn/2 [s]: with a '
+        'lead of at least one tick the burn starts exactly then, between ticks (the feedback is predicted to it '
+        'with the process model); 0: at the first tick at or after it (up to a tick late)'), minimum=0.0)
+    midcourse = _positive_int('midcourse_corrections', declare(
+        node, 'midcourse_corrections', 0, 'Not in the paper: re-solves of the last horizon (31) from the feedback, '
+        'evenly spaced inside it (n of them at fractions 1/(n+1) .. n/(n+1)), each a correction burn; 0: none (the '
+        'paper)'), minimum=0)
+    seed = lockstep.integer('seed', declare(node, 'seed', 0, 'Seed of the GA (one named stream per horizon)'))
+    if seed < 0:
+        raise ParameterError('seed', f'must be >= 0, got {seed!r}')
+    config = core.GuidanceConfig(
+        model=model, horizon_ga=settings['ga.horizon'], final_ga=settings['ga.final'],
+        tracking_weights=nmpc.Weights(weights['tracking.Q'], weights['tracking.R']),
+        final_weights=nmpc.Weights(weights['final.Q'], weights['final.R'], weights['final.H']),
+        u_max=u_max, dv_bound=dv_bound, final_horizon_factors=factors, n_nodes=n_nodes, sum_mode=sum_mode,
+        polish=polish, seed=seed, final_impulse=final_impulse, decision_lead=lead,
+        midcourse_fractions=tuple((i + 1) / (midcourse + 1) for i in range(midcourse)))
+    reference = dict(
+        source=_string('reference.source', declare(
+            node, 'reference.source', 'paper_example', "'paper_example' (design from the example's start states, "
+            "gnc_core.guidance.table1.example_states) or 'file' (load reference.file)"), REFERENCE_SOURCES),
+        file=_string('reference.file', declare(
+            node, 'reference.file', '', 'JSON of SmoothReference.summary() to load (reference.source file)')),
+        transfer_time_s=number('reference.transfer_time_s', declare(
+            node, 'reference.transfer_time_s', 9000.0, 'Transfer time t_f of the designed reference [s]'),
+            strictly_above=0.0),
+        n_impulses=_positive_int('reference.n_impulses', declare(
+            node, 'reference.n_impulses', 5, 'Number of impulses N of the designed reference'), minimum=2),
+        floor_altitude_m=number('reference.floor_altitude_m', declare(
+            node, 'reference.floor_altitude_m', DEFAULT_FLOOR_ALTITUDE_M, 'Perigee floor of every reference orbit, '
+            'altitude over the equatorial radius [m]'), minimum=0.0),
+        min_coast_s=number('reference.min_coast_s', declare(
+            node, 'reference.min_coast_s', 60.0, 'Least time between impulses (and before the first) [s]'),
+            strictly_above=0.0),
+    )
+    if reference['source'] == 'file' and not reference['file']:
+        raise ParameterError('reference.file', "must name a file when reference.source is 'file'")
+    return config, reference
+
+
+def build_reference(config: core.GuidanceConfig, params: dict) -> SmoothReference:
+    """Design or load the reference (ParameterError naming the parameter if it cannot be)."""
+    constants = config.model.constants
+    if params['source'] == 'file':
+        try:
+            with open(params['file'], encoding='utf-8') as handle:
+                return SmoothReference.from_summary(json.load(handle), constants)
+        except (OSError, ValueError, KeyError) as exc:
+            raise ParameterError('reference.file', f'cannot load {params["file"]!r}: {exc}') from None
+    from gnc_core.guidance.reference import design_reference
+    from gnc_core.guidance.table1 import example_states
+    servicer, target = example_states(constants)
+    try:
+        return design_reference(servicer, target, n_impulses=params['n_impulses'],
+                                transfer_time=params['transfer_time_s'], constants=constants,
+                                floor_altitude=params['floor_altitude_m'], min_coast=params['min_coast_s'])
+    except ReferenceRefused as exc:
+        raise ParameterError('reference.transfer_time_s', str(exc)) from None
+    except ValueError as exc:
+        raise ParameterError('reference.n_impulses', str(exc)) from None
+
+
+class NmpcGuidanceNode(Node):
+    """Algorithm 1 on the sim clock: parks decision ticks until their states arrive, solves, commands."""
+
+    DEFAULT_NAME = 'guidance'
+
+    def __init__(self, **kwargs) -> None:
+        super().__init__(self.DEFAULT_NAME, **kwargs)
+        from gnc_msgs.msg import GuidanceStatus, ImpulseCommand, OrbitState
+        from rclpy.clock import Clock, ClockType
+        self.config, reference_params = guidance_config(self)
+        self.state_timeout_s = lockstep.number('state_timeout_s', lockstep.declare(
+            self, 'state_timeout_s', 5.0, 'Wall time a decision tick waits for its servicer and target states '
+            'before falling back to the reference impulse [s]; keep it below the clock\'s ack_timeout_s'),
+            strictly_above=0.0)
+        names = {}
+        for role in ('servicer', 'target'):
+            names[role] = _string(f'{role}_name', lockstep.declare(
+                self, f'{role}_name', role, f'Spacecraft name of the {role} (topic /<name>/orbit_state)'))
+            if not names[role]:
+                raise ParameterError(f'{role}_name', 'must not be empty')
+        self.names = names
+        started = time.perf_counter()
+        self.reference = build_reference(self.config, reference_params)
+        try:
+            self.plan = core.GuidancePlan(self.reference, self.config)
+        except ValueError as exc:
+            raise ParameterError('burn_duration_s', str(exc)) from None
+        summary = self.reference.summary()
+        self.get_logger().info(
+            f'reference ({reference_params["source"]}, {time.perf_counter() - started:.1f} s): '
+            f'{self.reference.n_impulses} impulses at {np.round(self.reference.impulse_times, 1).tolist()} s, '
+            f'|dv| {np.round(np.abs(self.reference.delta_v_tangential), 2).tolist()} m/s, total '
+            f'{summary["total_delta_v_mps"]:.3f} m/s; process model {self.config.model.name}, constants '
+            f'{self.config.model.constants.name}, GA Z/D {self.config.horizon_ga.population}/'
+            f'{self.config.horizon_ga.generations} and {self.config.final_ga.population}/'
+            f'{self.config.final_ga.generations}, polish {self.config.polish}')
+        self.mu = self.config.model.constants.mu
+        self.states: dict[str, dict[int, np.ndarray]] = {r: {} for r in names}
+        self.newest_ns: dict[str, int | None] = {r: None for r in names}
+        self.rejected: list[str] = []
+        self._parked_ns: int | None = None
+        self._parked_wall: float | None = None
+        self._checked_start = False
+        self._command = ImpulseCommand()
+        self._command.header.frame_id = FRAME
+        self._command.spacecraft = names['servicer']
+        self._status = GuidanceStatus()
+        self._status.process_model = self.config.model.name
+        self._command_pub = self.create_publisher(ImpulseCommand, COMMAND_TOPIC.format(names['servicer']),
+                                                  lockstep.DATA_QOS)
+        self._status_pub = self.create_publisher(GuidanceStatus, STATUS_TOPIC, lockstep.DATA_QOS)
+        for role, name in names.items():
+            self.create_subscription(OrbitState, STATE_TOPIC.format(name),
+                                     lambda msg, r=role: self._on_state(msg, r), lockstep.DATA_QOS)
+        self._timer = self.create_timer(TIMEOUT_POLL_S, self._check_timeout,
+                                        clock=Clock(clock_type=ClockType.STEADY_TIME))
+        self.participant = lockstep.LockstepParticipant(self, self._on_tick)
+
+    # --- ticks --------------------------------------------------------------------------------------
+    def _on_tick(self, t_ns: int) -> bool:
+        if self._parked_ns is not None:        # paced/fast mode only: the clock did not wait
+            self._timeout(self._parked_ns, 'the next tick came first (the clock is not waiting for guidance)')
+        if not self.plan.due_ns(t_ns):
+            return True
+        self._parked_ns, self._parked_wall = t_ns, time.monotonic()
+        return self._try_decide()
+
+    def _try_decide(self) -> bool:
+        t_ns = self._parked_ns
+        servicer = self.states['servicer'].get(t_ns)
+        target = self.states['target'].get(t_ns)
+        if servicer is None or target is None:
+            return False
+        self._parked_ns = None
+        decision = self.plan.decide(t_ns / lockstep.NS_PER_S, servicer, target)
+        self._publish(decision, t_ns)
+        return True
+
+    def _check_timeout(self) -> None:
+        if self._parked_ns is None or time.monotonic() - self._parked_wall < self.state_timeout_s:
+            return
+        missing = [self.names[r] for r in ('servicer', 'target') if self._parked_ns not in self.states[r]]
+        t_ns = self._parked_ns
+        self._timeout(t_ns, f'no state of {" and ".join(missing)} stamped t={lockstep.format_time(t_ns)} s '
+                            f'within state_timeout_s = {self.state_timeout_s:g} s')
+        self.participant.ack(t_ns)
+
+    def _timeout(self, t_ns: int, why: str) -> None:
+        self._parked_ns = None
+        k = self.plan.next_index
+        reason = f'impulse {k}: {why}; keeping the reference command'
+        decision = self.plan.fallback(t_ns / lockstep.NS_PER_S, reason)
+        self._publish(decision, t_ns)
+
+    # --- output -------------------------------------------------------------------------------------
+    def _publish(self, decision: core.Decision, t_ns: int) -> None:
+        cmd = self._command
+        lockstep.time_msg(t_ns, cmd.header.stamp)
+        lockstep.time_msg(round(decision.burn_start * lockstep.NS_PER_S), cmd.burn_start)
+        cmd.burn_duration_s = float(decision.burn_duration)
+        cmd.delta_v_eci_mps.x, cmd.delta_v_eci_mps.y, cmd.delta_v_eci_mps.z = (float(c) for c in decision.delta_v)
+        self._command_pub.publish(cmd)
+        status = self._status
+        lockstep.time_msg(t_ns, status.header.stamp)
+        status.horizon = int(decision.index)
+        status.cost = float(decision.cost)
+        status.predicted_miss_m = float(decision.predicted_miss)
+        status.solve_wall_time_s = float(decision.solve_wall_time)
+        status.generations = int(decision.generations)
+        if hasattr(status, 'fallback'):
+            status.fallback = bool(decision.fallback)
+            status.message = decision.message
+        self._status_pub.publish(status)
+        text = (f'impulse {decision.index} ({decision.kind}): burn at {decision.burn_start:.3f} s for '
+                f'{decision.burn_duration:g} s, |dv| {np.linalg.norm(decision.delta_v):.3f} m/s, dv_eci '
+                f'{np.round(decision.delta_v, 4).tolist()} m/s, cost {decision.cost:.6g}, predicted miss '
+                f'{decision.predicted_miss:.1f} m, solve {decision.solve_wall_time:.3f} s, {decision.generations} '
+                f'generations, t_N {decision.t_final:.1f} s')
+        if decision.fallback:
+            self.get_logger().error(f'{decision.message} ({text})')
+        else:
+            self.get_logger().info(text)
+
+    # --- input --------------------------------------------------------------------------------------
+    def _reject(self, text: str) -> None:
+        self.rejected.append(text)
+        self.get_logger().error(text)
+
+    def _on_state(self, msg, role: str) -> None:
+        name = self.names[role]
+        topic = STATE_TOPIC.format(name)
+        stamp = lockstep.stamp_to_ns(msg.header.stamp)
+        p, v = msg.position_eci_m, msg.velocity_eci_mps
+        rv = np.array([p.x, p.y, p.z, v.x, v.y, v.z], dtype=float)
+        where = f'state on {topic} stamped t={lockstep.format_time(stamp)} s rejected'
+        if msg.spacecraft != name:
+            return self._reject(f'{where}: spacecraft {msg.spacecraft!r}, expected {name!r}')
+        if msg.header.frame_id != FRAME:
+            return self._reject(f"{where}: header.frame_id {msg.header.frame_id!r}, expected '{FRAME}'")
+        problem = core.state_problem(rv, self.mu)
+        if problem is not None:
+            return self._reject(f'{where}: {problem}')
+        newest = self.newest_ns[role]
+        if newest is not None and stamp <= newest:
+            if stamp == newest and np.array_equal(self.states[role].get(stamp), rv):
+                return                            # a repeat (transient-local replay)
+            return self._reject(f'{where}: out of order (newest received t={lockstep.format_time(newest)} s)')
+        self.newest_ns[role] = stamp
+        history = self.states[role]
+        history[stamp] = rv
+        while len(history) > STATE_HISTORY:
+            history.pop(min(history))
+        if not self._checked_start and stamp == 0:
+            self._check_start(role, rv)
+        if self._parked_ns is not None and self._parked_ns == stamp:
+            parked = self._parked_ns
+            if self._try_decide():
+                self.participant.ack(parked)
+
+    def _check_start(self, role: str, rv: np.ndarray) -> None:
+        start = self.reference.servicer_rv0 if role == 'servicer' else self.reference.target_rv0
+        gap = float(np.linalg.norm(rv[:3] - start[:3]))
+        if gap > 1.0:
+            self.get_logger().error(
+                f'the {role} at t=0 is {gap:.1f} m from the state the reference was designed for: the reference '
+                'does not start where the plant does (check reference.source and the plant\'s initial_state)')
+        if role == 'target':
+            self._checked_start = True
+
+
+NODE_CLASS = NmpcGuidanceNode
+
+
+def main(args=None) -> None:
+    lockstep.run_node(NmpcGuidanceNode, args)
+
+
+if __name__ == '__main__':
+    main()
