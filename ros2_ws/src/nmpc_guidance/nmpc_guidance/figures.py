@@ -25,21 +25,12 @@ from pathlib import Path
 from typing import Any, Mapping
 
 import numpy as np
-import yaml
+
+from gnc_sim.orchestrator.rundir import node_parameters
 
 NS_PER_S = 1_000_000_000
 GUIDANCE_NODE = 'guidance'
 
-
-def _params(run_dir: Path, node: str) -> dict[str, Any]:
-    path = Path(run_dir) / 'params' / f'{node}.yaml'
-    if not path.exists():
-        return {}
-    document = yaml.safe_load(path.read_text()) or {}
-    for section in document.values():
-        if isinstance(section, dict) and 'ros__parameters' in section:
-            return section['ros__parameters'] or {}
-    return {}
 
 
 def _flat(params: dict, prefix: str = '') -> dict:
@@ -72,7 +63,7 @@ def reference_from_params(run_dir: Path):
     from gnc_core.orbit.constants import constants_by_name
     from nmpc_guidance import core
     from nmpc_guidance.node import build_reference
-    flat = _flat(_params(run_dir, GUIDANCE_NODE))
+    flat = _flat(node_parameters(run_dir, GUIDANCE_NODE))
     constants = constants_by_name(str(flat.get('constants', 'standard')))
     config = core.GuidanceConfig(model=ProcessModel('first_order', constants, float(flat.get('burn_duration_s', 30.0))))
     params = dict(source=flat.get('reference.source', 'paper_example'), file=flat.get('reference.file', ''),
@@ -86,7 +77,7 @@ def reference_from_params(run_dir: Path):
 def compute(run_dir, records: Mapping[str, list]) -> dict[str, Any]:
     from gnc_core.orbit import elements as el
     run_dir = Path(run_dir)
-    flat = _flat(_params(run_dir, GUIDANCE_NODE))
+    flat = _flat(node_parameters(run_dir, GUIDANCE_NODE))
     figures: dict[str, Any] = {'process_model': str(flat.get('process_model', 'first_order'))}
     reference = reference_from_params(run_dir)
     mu = reference.mu
