@@ -3,7 +3,7 @@
     ./gnc bench [--quick]
 
 ``--quick`` runs fewer repetitions (a smoke test of the benchmarks themselves). Figures and what
-they mean: docs/clock-protocol.md (lockstep).
+they mean: docs/clock-protocol.md (lockstep), docs/detumbling-results.md (detumbling Monte Carlo).
 """
 
 from __future__ import annotations
@@ -14,6 +14,7 @@ from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 
+import detumble_mc  # noqa: E402  (bench/detumble_mc.py)
 import lockstep  # noqa: E402  (bench/lockstep.py, next to this file)
 
 
@@ -26,6 +27,12 @@ def main(argv: list[str] | None = None) -> int:
         lockstep.run(repeats=1, ticks=1000, round_trips=1000)
     else:
         lockstep.run(repeats=5, ticks=3000, round_trips=3000, variants=True)
+    print('== detumbling Monte Carlo: 1000 case-B-like cases x 10 orbits, one gain (bench/detumble_mc.py)',
+          flush=True)
+    if args.quick:
+        detumble_mc.run(cases=100, orbits=0.25)
+    else:
+        detumble_mc.run(cases=1000, orbits=10.0)
     return 0
 
 

@@ -17,7 +17,10 @@ and the nodes' parameters from ``params/<node>.yaml`` (the nodes are found in th
   dipole geometry, saturation, control period, gain and the xi_m in it, |b_mean|, step rule), in SI;
 
 and writes ``omega_norm.csv`` (t [s], t [orbits], |omega| [rad/s]) and ``detumbling.png`` (|omega|
-and the applied dipole against orbits, like the paper's Figs. 3 and 4) into the run folder.
+and the applied dipole against orbits, like the paper's Figs. 3 and 4) into the run folder, and
+``omega_components.png``: the body rate components w1, w2, w3 (the paper's Fig. 3), |omega| with the
+dipole components m1, m2, m3 beside it (Fig. 4 with the commands), and the angle alpha between
+omega and b (Fig. 5), all against orbits.
 """
 
 from __future__ import annotations
@@ -173,4 +176,37 @@ def _write_outputs(run_dir: Path, t, rate, h, period, figures) -> None:
                       f"tF = {figures.get('tF_orbits'):.4g} orbits")
     fig.tight_layout()
     fig.savefig(run_dir / 'detumbling.png', dpi=110)
+    plt.close(fig)
+    _write_components_plot(plt, run_dir / 'omega_components.png', orbits, rate, h, period, figures)
+
+
+def _write_components_plot(plt, path: Path, orbits, rate, h, period, figures) -> None:
+    """Fig. 3/4/5-like plot: w_i(t), |omega|(t) with m_i(t), alpha(t), against orbits."""
+    fig, axes = plt.subplots(3, 1, figsize=(7, 8.5), sharex=True)
+    for i, style in enumerate(('-', '--', '-.')):
+        axes[0].plot(orbits, h['omega'][:, i], ls=style, lw=0.8, label=f'omega_{i + 1}')
+    axes[0].set_ylabel('body rate [rad/s]')
+    axes[0].legend(loc='upper right', fontsize=8)
+    axes[1].plot(orbits, rate, 'k', lw=1.2, label='|omega| [rad/s]')
+    axes[1].set_ylabel('|omega| [rad/s]')
+    if h['t_m'].size:
+        twin = axes[1].twinx()
+        t_m = (h['t_m'] - h['t'][0]) / period
+        for i in range(3):
+            twin.step(t_m, h['m'][:, i], where='post', lw=0.4, alpha=0.6, label=f'm_{i + 1}')
+        twin.set_ylabel('dipole m_i [A m^2]')
+        twin.legend(loc='upper right', fontsize=8)
+        axes[1].set_zorder(twin.get_zorder() + 1)   # |omega| drawn over the dipoles
+        axes[1].patch.set_visible(False)
+    alpha = metrics.rate_field_angle(h['omega'], h['field'])
+    axes[2].plot(orbits, alpha, 'k', lw=0.6)
+    axes[2].set_ylim(0.0, math.pi)
+    axes[2].set_ylabel('alpha (omega, b) [rad]')
+    axes[2].set_xlabel('time [orbits]')
+    def fmt(value):
+        return 'not reached' if value is None or not math.isfinite(value) else f'{value:.4g}'
+    axes[0].set_title(f"t95 = {fmt(figures.get('t95_orbits'))}, tF = {fmt(figures.get('tF_orbits'))} orbits, "
+                      f"final |omega| = {figures.get('final_rate_radps', float('nan')):.4g} rad/s")
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
     plt.close(fig)

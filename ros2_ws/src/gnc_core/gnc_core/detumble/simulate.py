@@ -96,6 +96,7 @@ def simulate(
     rest_rate: float = REST_RATE,
     record_interval: float | None = None,
     stop_when_at_rest: bool = False,
+    progress=None,
 ) -> DetumbleResult:
     """Simulate N spacecraft detumbling; see the module docstring.
 
@@ -118,6 +119,8 @@ def simulate(
     ``step_angle=None`` a fixed ``step`` (s).
     ``record_interval``: keep a history every so many seconds (None: none).
     ``stop_when_at_rest``: end early once every spacecraft has reached ``rest_rate``.
+    ``progress``: None or a callable ``progress(t, duration, n_at_rest)`` called after every step
+    (t and duration in s, n_at_rest the members that have reached ``rest_rate``); not recorded.
     """
     setup = _Setup.build(**{k: v for k, v in locals().items()})
     return setup.run()
@@ -141,6 +144,7 @@ class _Setup:
     record_interval: float | None
     stop_when_at_rest: bool
     parameters: dict
+    progress: object = None
 
     @classmethod
     def build(cls, **kw) -> '_Setup':
@@ -217,6 +221,7 @@ class _Setup:
             rest_rate=float(positive_array('rest_rate', kw['rest_rate'])),
             record_interval=None if record is None else float(positive_array('record_interval', record)),
             stop_when_at_rest=bool(kw['stop_when_at_rest']), parameters=parameters,
+            progress=kw['progress'],
         )
 
     # --- closed loop (state layout (8, N): w, Q, E rows; see kernel.py) ----------------------
@@ -265,6 +270,8 @@ class _Setup:
                 y = y_new
             t, steps = t_end, steps + substeps
             history.maybe_record(t, y, loop)
+            if self.progress is not None:
+                self.progress(t, self.duration, int(np.count_nonzero(np.isfinite(tracker.times[1]))))
             if self.stop_when_at_rest and np.all(np.isfinite(tracker.times[1])):
                 break
         history.maybe_record(t, y, loop, force=True)
