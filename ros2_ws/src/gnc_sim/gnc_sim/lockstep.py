@@ -111,6 +111,23 @@ def vector3(name: str, value: Any) -> tuple[float, float, float]:
     return x, y, z
 
 
+def string(name: str, value: Any, choices: Iterable[str] | None = None,
+           non_empty: bool = False) -> str:
+    """A string parameter, optionally one of ``choices`` or non-empty; ParameterError if not."""
+    if not isinstance(value, str) or (non_empty and not value):
+        kind = 'a non-empty string' if non_empty else 'a string'
+        raise ParameterError(name, f'must be {kind}, got {value!r}')
+    if choices is not None and value not in choices:
+        raise ParameterError(name, f'must be one of {", ".join(choices)}, got {value!r}')
+    return value
+
+
+def boolean(name: str, value: Any) -> bool:
+    if not isinstance(value, bool):
+        raise ParameterError(name, f'must be true or false, got {value!r}')
+    return value
+
+
 def integer(name: str, value: Any) -> int:
     if isinstance(value, bool) or not isinstance(value, int):
         raise ParameterError(name, f'must be an integer, got {type(value).__name__} {value!r}')

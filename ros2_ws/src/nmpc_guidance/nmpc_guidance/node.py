@@ -52,20 +52,6 @@ STATE_HISTORY = 8            # states kept per spacecraft (by stamp)
 TIMEOUT_POLL_S = 0.05        # wall period of the state-timeout check
 
 
-def _string(name, value, choices=None):
-    if not isinstance(value, str):
-        raise ParameterError(name, f'must be a string, got {value!r}')
-    if choices is not None and value not in choices:
-        raise ParameterError(name, f'must be one of {", ".join(choices)}, got {value!r}')
-    return value
-
-
-def _boolean(name, value):
-    if not isinstance(value, bool):
-        raise ParameterError(name, f'must be true or false, got {value!r}')
-    return value
-
-
 def _positive_int(name, value, minimum=1):
     value = lockstep.integer(name, value)
     if value < minimum:
@@ -101,11 +87,11 @@ def _ga_settings(node, prefix, population, generations):
 def guidance_config(node: Node) -> tuple[core.GuidanceConfig, dict]:
     """Declare and validate the guidance parameters; returns the config and the reference parameters."""
     declare, number = lockstep.declare, lockstep.number
-    model_name = _string('process_model', declare(
+    model_name = lockstep.string('process_model', declare(
         node, 'process_model', 'first_order', "Process model of the predictions: 'paper' (mean secular + "
         "long-periodic, the paper's (25)), 'first_order' (mean secular + the full corrected first-order map) or "
         "'cowell' (batch RK4 point mass + J2)"), MODELS)
-    constants = constants_by_name(_string('constants', declare(
+    constants = constants_by_name(lockstep.string('constants', declare(
         node, 'constants', 'standard', 'Earth constant set: standard or paper (the NMPC paper, for reproduction); '
         'must match the plant'), tuple(CONSTANT_SETS)))
     burn = number('burn_duration_s', declare(
@@ -140,7 +126,7 @@ def guidance_config(node: Node) -> tuple[core.GuidanceConfig, dict]:
         raise ParameterError('ga.mutation_base', f'must be <= 0.5 (so that PM <= 1), got {pm0!r}')
     stall = _positive_int('ga.stall_generations', declare(
         node, 'ga.stall_generations', 50, 'Stop after this many generations without improvement (Sec. 5)'))
-    polish = _boolean('polish', declare(
+    polish = lockstep.boolean('polish', declare(
         node, 'polish', False, "Refine the GA's best by Levenberg-Marquardt on the cost's residuals (not in the "
         'paper; pair with shorter GA settings)'))
     settings = {}
@@ -163,10 +149,10 @@ def guidance_config(node: Node) -> tuple[core.GuidanceConfig, dict]:
         '[km, km/s] (paper units): 6 or 36 numbers; symmetric positive definite'), 6)
     n_nodes = _positive_int('n_nodes', declare(
         node, 'n_nodes', 16, 'Midpoint-rule nodes of the horizon average of (28) (sum_mode mean)'))
-    sum_mode = _string('sum_mode', declare(
+    sum_mode = lockstep.string('sum_mode', declare(
         node, 'sum_mode', 'mean', "'mean' (time average of (28)/(30), keeps H dominant) or 'samples' (the "
         'literal sum over the T_s = 0.1 s samples)'), SUM_MODES)
-    final_impulse = _string('final_impulse', declare(
+    final_impulse = lockstep.string('final_impulse', declare(
         node, 'final_impulse', 'feedback', "Last (velocity-matching) impulse: 'feedback' (from the states at its "
         "burn start) or 'predicted' (as the last horizon's solve predicted it)"), core.FINAL_IMPULSE_MODES)
     lead = number('decision_lead_s', declare(
@@ -188,10 +174,10 @@ def guidance_config(node: Node) -> tuple[core.GuidanceConfig, dict]:
         polish=polish, seed=seed, final_impulse=final_impulse, decision_lead=lead,
         midcourse_fractions=tuple((i + 1) / (midcourse + 1) for i in range(midcourse)))
     reference = dict(
-        source=_string('reference.source', declare(
+        source=lockstep.string('reference.source', declare(
             node, 'reference.source', 'paper_example', "'paper_example' (design from the example's start states, "
             "gnc_core.guidance.table1.example_states) or 'file' (load reference.file)"), REFERENCE_SOURCES),
-        file=_string('reference.file', declare(
+        file=lockstep.string('reference.file', declare(
             node, 'reference.file', '', 'JSON of SmoothReference.summary() to load (reference.source file)')),
         transfer_time_s=number('reference.transfer_time_s', declare(
             node, 'reference.transfer_time_s', 9000.0, 'Transfer time t_f of the designed reference [s]'),
@@ -248,7 +234,7 @@ class NmpcGuidanceNode(Node):
             strictly_above=0.0)
         names = {}
         for role in ('servicer', 'target'):
-            names[role] = _string(f'{role}_name', lockstep.declare(
+            names[role] = lockstep.string(f'{role}_name', lockstep.declare(
                 self, f'{role}_name', role, f'Spacecraft name of the {role} (topic /<name>/orbit_state)'))
             if not names[role]:
                 raise ParameterError(f'{role}_name', 'must not be empty')

@@ -46,20 +46,6 @@ FRAME = 'eci'
 INITIAL_STATE_KINDS = ('paper_example', 'cartesian', 'elements')
 
 
-def _string(name, value, choices=None):
-    if not isinstance(value, str) or not value:
-        raise ParameterError(name, f'must be a non-empty string, got {value!r}')
-    if choices is not None and value not in choices:
-        raise ParameterError(name, f'must be one of {", ".join(choices)}, got {value!r}')
-    return value
-
-
-def _boolean(name, value):
-    if not isinstance(value, bool):
-        raise ParameterError(name, f'must be true or false, got {value!r}')
-    return value
-
-
 def _required_number(node, name, description, **bounds):
     value = lockstep.declare(node, name, None, description)
     if value is None:
@@ -68,7 +54,7 @@ def _required_number(node, name, description, **bounds):
 
 
 def _initial_state(node: Node, name: str, constants) -> np.ndarray:
-    kind = _string(f'{name}.initial_state', lockstep.declare(
+    kind = lockstep.string(f'{name}.initial_state', lockstep.declare(
         node, f'{name}.initial_state', 'paper_example',
         f"Initial state of {name}: 'paper_example' (the NMPC paper's Section 5 example, literal omega "
         "reading; names servicer/target only), 'cartesian' (position_eci_m, velocity_eci_mps) or "
@@ -121,10 +107,10 @@ def plant_config(node: Node) -> core.PlantConfig:
     for n in names:
         if not n.replace('_', 'a').isalnum() or not n[0].isalpha():
             raise ParameterError('spacecraft', f'{n!r} is not a valid topic name part (letters, digits, _)')
-    constants = constants_by_name(_string('constants', lockstep.declare(
+    constants = constants_by_name(lockstep.string('constants', lockstep.declare(
         node, 'constants', 'standard', 'Earth constant set: standard (default) or paper (the NMPC paper, '
         'for reproduction)'), tuple(CONSTANT_SETS)))
-    truth_model = _string('truth_model', lockstep.declare(
+    truth_model = lockstep.string('truth_model', lockstep.declare(
         node, 'truth_model', 'cowell', "Truth model: 'cowell' (point mass + J2 on the Cartesian state, "
         "default) or 'paper' (mean secular + Appendix A long- and short-periodic terms)"), core.TRUTH_MODELS)
     step = lockstep.number('integration_step_s', lockstep.declare(
@@ -135,7 +121,7 @@ def plant_config(node: Node) -> core.PlantConfig:
         'acceleration is constant [s]'), strictly_above=0.0)
     seed = lockstep.integer('seed', lockstep.declare(
         node, 'seed', 0, 'Seed of the disturbance streams (one named stream per spacecraft)'))
-    limit = _string('thrust_limit', lockstep.declare(
+    limit = lockstep.string('thrust_limit', lockstep.declare(
         node, 'thrust_limit', 'none', "Thrust limit: 'none', 'acceleration' (max_acceleration_mps2) or "
         "'thrust' (max_thrust_n with the spacecraft's mass); a command above it is rejected"), core.THRUST_LIMITS)
     max_acc = lockstep.number('max_acceleration_mps2', lockstep.declare(
@@ -144,7 +130,7 @@ def plant_config(node: Node) -> core.PlantConfig:
     max_thrust = lockstep.number('max_thrust_n', lockstep.declare(
         node, 'max_thrust_n', 10000.0, "Largest thrust mass * acceleration [N] (thrust_limit 'thrust'; the "
         "paper's T = 10 kN)"), strictly_above=0.0)
-    model_mass = _boolean('model_mass', lockstep.declare(
+    model_mass = lockstep.boolean('model_mass', lockstep.declare(
         node, 'model_mass', False, 'Track each spacecraft mass with the rocket equation (mass_kg, isp_s); '
         'published as mass_kg (0 when false)'))
     spacecraft = []
