@@ -8,20 +8,15 @@ the controller).
 
 from __future__ import annotations
 
-import signal
-import subprocess
 import time
 from pathlib import Path
 from typing import Callable
 
 import yaml
-from ament_index_python.packages import get_package_prefix
+
+from _processes import NodeProcesses, executable
 
 NS = 1_000_000_000
-
-
-def executable(package: str, name: str | None = None) -> str:
-    return str(Path(get_package_prefix(package)) / 'lib' / package / (name or package))
 
 
 def clock_params(end_s: float, participants: list[str], step_s: float = 0.2) -> dict:
@@ -29,17 +24,15 @@ def clock_params(end_s: float, participants: list[str], step_s: float = 0.2) -> 
             'ack_timeout_s': 8.0, 'startup_timeout_s': 30.0, 'participants': participants}
 
 
-class Processes:
+class Processes(NodeProcesses):
     """Node processes of one test, each with a params file and a log in ``directory``."""
 
     def __init__(self, directory: Path, env: dict[str, str]) -> None:
-        self.directory = directory
-        directory.mkdir(parents=True, exist_ok=True)
-        self.env = dict(env, RCUTILS_LOGGING_BUFFERED_STREAM='0')
-        self.procs: dict[str, subprocess.Popen] = {}
+        super().__init__(directory, env)
+        self.directory.mkdir(parents=True, exist_ok=True)
 
     def start(self, name: str, package: str, exe: str | None, parameters: dict,
-              remaps: tuple[str, ...] = ()) -> subprocess.Popen:
+              remaps: tuple[str, ...] = ()):
         params = dict(parameters, use_sim_time=True)
         path = self.directory / f'{name}.yaml'
         path.write_text(yaml.safe_dump({name: {'ros__parameters': params}}))
@@ -47,27 +40,7 @@ class Processes:
                 '--params-file', str(path)]
         for remap in remaps:
             args += ['-r', remap]
-        with open(self.directory / f'{name}.log', 'w') as log:
-            self.procs[name] = subprocess.Popen(args, env=self.env, stdout=log,
-                                                stderr=subprocess.STDOUT)
-        return self.procs[name]
-
-    def log(self, name: str) -> str:
-        return (self.directory / f'{name}.log').read_text()
-
-    def __enter__(self) -> 'Processes':
-        return self
-
-    def __exit__(self, *exc) -> None:
-        alive = [p for p in self.procs.values() if p.poll() is None]
-        for proc in alive:
-            proc.send_signal(signal.SIGINT)
-        for proc in alive:
-            try:
-                proc.wait(timeout=5)
-            except subprocess.TimeoutExpired:
-                proc.kill()
-                proc.wait()
+        return self.spawn(name, args)
 
 
 class GraphTester:

@@ -7,13 +7,14 @@ and, where asked, is itself the lockstep participant ``recorder``).
 
 from __future__ import annotations
 
-import signal
 import subprocess
 import time
 from pathlib import Path
 
 import pytest
-from ament_index_python.packages import get_package_prefix
+
+from _processes import executable as node_executable
+from _processes import NodeProcesses
 
 pytestmark = pytest.mark.ros
 
@@ -24,47 +25,18 @@ CONTROLLER_ARGS = ['gain:=1.0e-3', 'dipole_limit_am2:=5.0']
 
 
 def executable(name: str) -> str:
-    return str(Path(get_package_prefix('gnc_sim')) / 'lib' / 'gnc_sim' / name)
+    return node_executable('gnc_sim', name)
 
 
-class Processes:
-    """Node processes of one test, logs in ``tmp_path``; all stopped on exit."""
+class Processes(NodeProcesses):
+    """The demo graph's processes: ``start(name, exe, 'param:=value', ...)``."""
 
-    def __init__(self, tmp_path: Path, env: dict[str, str]) -> None:
-        self.tmp_path = tmp_path
-        self.env = dict(env, RCUTILS_LOGGING_BUFFERED_STREAM='0')   # logs readable while running
-        self.procs: dict[str, subprocess.Popen] = {}
-
-    def start(self, name: str, exe: str, *params: str) -> subprocess.Popen:
+    def start(self, name: str, exe: str, *params: str):
         args = [executable(exe), '--ros-args', '-r', f'__node:={name.split("#")[0]}',
                 '-p', 'use_sim_time:=true']
         for param in params:
             args += ['-p', param]
-        log = open(self.tmp_path / f'{name}.log', 'w')
-        self.procs[name] = subprocess.Popen(args, env=self.env, stdout=log,
-                                            stderr=subprocess.STDOUT)
-        log.close()
-        return self.procs[name]
-
-    def log(self, name: str) -> str:
-        return (self.tmp_path / f'{name}.log').read_text()
-
-    def code(self, name: str) -> int | None:
-        return self.procs[name].poll()
-
-    def __enter__(self) -> 'Processes':
-        return self
-
-    def __exit__(self, *exc) -> None:
-        alive = [p for p in self.procs.values() if p.poll() is None]
-        for proc in alive:
-            proc.send_signal(signal.SIGINT)
-        for proc in alive:
-            try:
-                proc.wait(timeout=5)
-            except subprocess.TimeoutExpired:
-                proc.kill()
-                proc.wait()
+        return self.spawn(name, args)
 
 
 class Probe:
@@ -167,7 +139,7 @@ def run_demo(tmp_path: Path, env, domain_id: int, tag: str, controller=(),
     probe = Probe(domain_id, participant=True)
     try:
         with Processes(tmp_path / tag, env) as procs:
-            procs.tmp_path.mkdir()
+            procs.directory.mkdir()
             procs.start('plant', 'demo_plant', *PLANT_ARGS)
             procs.start('controller', 'demo_controller', *CONTROLLER_ARGS, *controller)
             clock = procs.start('sim_clock', 'sim_clock',
@@ -323,10 +295,12 @@ def test_a_participant_refuses_a_clock_that_jumps_backwards(tmp_path, ros_env,
         probe.spin_until(lambda: first.poll() is not None, 30.0, 'the first clock')
         assert first.returncode == 0
         probe.spin_until(lambda: len(probe.states) == 3, 5.0, 'three states')
-        # A restarted clock from 0.1 s: both participants refuse it and it times out.
+        # A restarted clock from 0.1 s: both participants refuse it and it times out. Its
+        # start-up timeout leaves room for discovery of the new clock, which Fast DDS can take
+        # up to one announcement period (about 3 s) to complete on a loaded machine.
         second = procs.start('sim_clock#2', 'sim_clock',
                              *clock_args(0.5, 'plant,controller', 'start_s:=0.1',
-                                         'ack_timeout_s:=1.0', 'startup_timeout_s:=1.5'))
+                                         'ack_timeout_s:=1.0', 'startup_timeout_s:=6.0'))
         probe.spin_until(lambda: second.poll() is not None, 30.0, 'the second clock')
         assert second.returncode == 3
         assert ("clock jumped backwards from t=0.200000000 s to t=0.100000000 s"
