@@ -10,13 +10,13 @@ import json
 import math
 import signal
 import subprocess
-import time
 from pathlib import Path
 
 import numpy as np
 import pytest
-from ament_index_python.packages import get_package_prefix
 
+from _processes import executable
+from _test_node import TestProcessNode
 from gnc_core.guidance.reference import design_reference
 from gnc_core.guidance.table1 import example_states
 
@@ -28,9 +28,6 @@ END_S = 1700.0              # decisions at 45 s (impulse 1) and 1585 s (impulse 
 WITHHELD_TARGET_AT = 1585 * NS
 
 
-def executable(package: str, name: str) -> str:
-    return str(Path(get_package_prefix(package)) / 'lib' / package / name)
-
 
 @pytest.fixture(scope='module')
 def reference_file(tmp_path_factory):
@@ -41,23 +38,15 @@ def reference_file(tmp_path_factory):
     return reference, path
 
 
-class FakePlant:
+class FakePlant(TestProcessNode):
     """A lockstep participant publishing the reference's states each tick, with injected bad ones."""
 
     def __init__(self, domain_id, reference):
-        import rclpy
+        super().__init__(domain_id, 'fake_plant')
         from gnc_msgs.msg import GuidanceStatus, ImpulseCommand, OrbitState
-        from rclpy.context import Context
-        from rclpy.executors import SingleThreadedExecutor
-        from rclpy.node import Node
 
         from gnc_sim import lockstep
         self.lockstep, self.reference, self.OrbitState = lockstep, reference, OrbitState
-        self.context = Context()
-        rclpy.init(context=self.context, domain_id=domain_id)
-        self.node = Node('fake_plant', context=self.context)
-        self.executor = SingleThreadedExecutor(context=self.context)
-        self.executor.add_node(self.node)
         self.commands, self.statuses = [], []
         self.tick_ns = None
         # Created before the participant's /clock subscription: when a command and the next tick are
@@ -96,17 +85,7 @@ class FakePlant:
             self.state('servicer', 15 * NS, self.reference.state(15.0))          # out of order
         return True
 
-    def spin_until(self, predicate, timeout_s, what):
-        deadline = time.monotonic() + timeout_s
-        while not predicate():
-            if time.monotonic() > deadline:
-                raise AssertionError(f'timed out after {timeout_s} s waiting for {what}')
-            self.executor.spin_once(timeout_sec=0.02)
 
-    def close(self):
-        self.executor.shutdown(timeout_sec=1.0)
-        self.node.destroy_node()
-        self.context.try_shutdown()
 
 
 def stop(procs):

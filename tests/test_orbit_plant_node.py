@@ -14,8 +14,9 @@ from pathlib import Path
 import numpy as np
 import pytest
 import yaml
-from ament_index_python.packages import get_package_prefix
 
+from _processes import executable
+from _test_node import TestProcessNode
 from gnc_core.guidance.table1 import example_states
 from gnc_core.orbit import cowell
 from gnc_core.orbit.constants import STANDARD
@@ -29,9 +30,6 @@ COAST = REPO / 'scenarios' / 'orbit-coast.yaml'
 NS = 1_000_000_000
 SERVICER, TARGET = example_states()
 
-
-def executable(package: str, name: str) -> str:
-    return str(Path(get_package_prefix(package)) / 'lib' / package / name)
 
 
 def coast_scenario(tmp_path: Path, end_s: float, step_s: float = 10.0, name: str = 'coast', **plant) -> Path:
@@ -130,23 +128,15 @@ def test_the_paper_truth_model_through_the_node(tmp_path, ros_env):
     assert 1.0 < figures['target']['max_position_error_m'] < 1000.0   # Appendix A vs Cowell over 600 s
 
 
-class Commander:
+class Commander(TestProcessNode):
     """This process's node: a lockstep participant that publishes impulse commands at given ticks."""
 
     def __init__(self, domain_id: int, plan: dict[int, list]):
-        import rclpy
+        super().__init__(domain_id, 'commander')
         from gnc_msgs.msg import ClockStatus, ImpulseCommand, OrbitState
-        from rclpy.context import Context
-        from rclpy.executors import SingleThreadedExecutor
-        from rclpy.node import Node
 
         from gnc_sim import lockstep
         self.lockstep = lockstep
-        self.context = Context()
-        rclpy.init(context=self.context, domain_id=domain_id)
-        self.node = Node('commander', context=self.context)
-        self.executor = SingleThreadedExecutor(context=self.context)
-        self.executor.add_node(self.node)
         self.plan = plan
         self.states: dict[str, dict[int, np.ndarray]] = {'servicer': {}, 'target': {}}
         self.status = None
@@ -178,18 +168,7 @@ class Commander:
             self.pubs[topic].publish(msg)
         return True
 
-    def spin_until(self, predicate, timeout_s, what):
-        import time
-        deadline = time.monotonic() + timeout_s
-        while not predicate():
-            if time.monotonic() > deadline:
-                raise AssertionError(f'timed out after {timeout_s} s waiting for {what}')
-            self.executor.spin_once(timeout_sec=0.02)
 
-    def close(self):
-        self.executor.shutdown(timeout_sec=1.0)
-        self.node.destroy_node()
-        self.context.try_shutdown()
 
 
 GOOD_BURN = (93.7, 30.0, (40.0, -75.0, 30.0))        # start [s], duration [s], dv [m/s]: 3.0 m/s^2
