@@ -1,13 +1,23 @@
 # The NMPC paper's rendezvous example (Section 5) through the node graph: sim clock, orbit plant
 # (servicer and target, Cowell J2 truth, the paper's bounded random acceleration at 0.1 of J2,
-# seeded) and the NMPC guidance node (Algorithm 1, GA of Sec. 4.3 with the paper's settings) tracking
-# the designed 5-impulse reference (least Delta v for a 9,000 s transfer, perigees above 150 km;
-# Table 1 cannot be flown, see ../shared/notes/paper-errata.md). 1 s ticks; each burn (30 s) starts
-# at the tick at or after t_i - 15 s. Figures: nmpc_guidance.figures (final distance and relative
-# speed at the end of the last burn, total Delta v and overhead over the reference, t_N, solve time
-# per horizon, a Table 2 per orbit, plots).
+# seeded) and the NMPC guidance node with the paper's process model (25) (mean secular + long-periodic
+# terms), its GA settings (Sec. 4.3) and its weights (Sec. 5), tracking the designed 5-impulse
+# reference (least Delta v for a 9,000 s transfer, perigees above 150 km; Table 1 cannot be flown,
+# see ../shared/notes/paper-errata.md). 1 s ticks; each burn (30 s) starts at the tick at or after
+# t_i - 15 s. Figures: nmpc_guidance.figures (final distance and relative speed at the end of the
+# last burn, total Delta v and overhead over the reference, t_N, solve time per horizon, a Table 2,
+# plots).
+#
+# One departure from Algorithm 1, and why: the perigee floor makes the designed reference's last
+# horizon 2,943 s long against the paper's 1,327 s, and the paper's model mispredicts the
+# servicer-target separation by ~5 km over 1,327 s but ~13 km over 2,943 s (docs/rendezvous-results.md).
+# midcourse_corrections: 1 re-solves the free-final-time problem (31) once, halfway, so that no
+# prediction spans more than about the paper's last horizon. Algorithm 1 exactly as printed:
+#   ./gnc run rendezvous --set guidance.midcourse_corrections=0
+# The better process model (same node, an option): --set guidance.process_model=first_order, or the
+# scenario rendezvous-best.
 scenario:
-  description: 'NMPC rendezvous of the paper example: orbit plant (Cowell J2 + disturbance) and GA-NMPC guidance'
+  description: 'NMPC rendezvous of the paper example: orbit plant (Cowell J2 + disturbance), GA-NMPC with the paper model'
   nodes:
     sim_clock: {package: gnc_sim, executable: sim_clock}
     orbit_plant: {package: orbit_plant, executable: orbit_plant}
@@ -46,7 +56,7 @@ orbit_plant:
 
 guidance:
   ros__parameters:
-    process_model: first_order      # or paper (the paper's (25)) or cowell
+    process_model: paper            # the paper's (25); or first_order (the full first-order map) or cowell
     constants: standard
     burn_duration_s: 30.0
     u_max_mps2: 40.0
@@ -68,3 +78,4 @@ guidance:
       n_impulses: 5
       floor_altitude_m: 150000.0
     state_timeout_s: 20.0
+    midcourse_corrections: 1        # not in Algorithm 1: see the header

@@ -2,7 +2,7 @@
 the first two impulses (1 s ticks replaced by 5 s, a short GA): as processes and in-process the
 same commands and the same states, byte for byte; every command flown by the plant (none rejected),
 its burn starting at the tick of the state it answers. The full run's figures are in the report
-(``./gnc run rendezvous``: about 70 s)."""
+(``./gnc run rendezvous``: docs/rendezvous-results.md)."""
 
 from __future__ import annotations
 
@@ -39,7 +39,7 @@ def test_processes_and_in_process_give_the_same_commands_and_states(tmp_path, ro
     results = json.loads((tmp_path / 'processes' / 'results.json').read_text())
     assert results['status'] == 'ok' and results['ticks'] == 341
     figures = results['figures']
-    assert not figures['completed'] and figures['process_model'] == 'first_order'
+    assert not figures['completed'] and figures['process_model'] == 'paper'
     assert [h['horizon'] for h in figures['horizons']] == [1, 2]
     assert [h['burn_start_s'] for h in figures['horizons']] == [45.0, 1585.0]
     assert not any(h['fallback'] for h in figures['horizons'])

@@ -94,6 +94,38 @@ def test_paper_model_knowing_the_true_mean_state_is_off_by_about_10_km():
     assert 8e3 < error < 11e3, error
 
 
+def test_paper_models_error_in_the_separation_grows_with_the_last_horizon():
+    """Why the paper's model misses by ~4 km in the paper and ~13 km in our rendezvous scenario: the
+    designed reference's last horizon is 2,929 s (the perigee floor), the paper's 1,326.6 s (Table 2).
+    From the reference's servicer state after impulse 4 and the target's state then, the paper model's
+    error in the predicted servicer-target separation (both inferred from osculating states, as the
+    guidance does) against DOP853 truth: 4.8 km after 1,326.6 s (the paper's ~4 km, 3 to 5) and
+    12.4 km after 2,929 s (our Algorithm-1 miss: 13 km). The first-order model: 33 m and 119 m.
+    Bounds: the paper's [3, 5] km range widened by 1.5 km for the different orbit; 10 km for the long
+    horizon; 0.3 km for the first-order model (its second-order drift, errata)."""
+    from gnc_core.guidance import design, table1
+    servicer, target = table1.example_states(STANDARD)
+    reference = design.design_reference(servicer, target, n_impulses=5, transfer_time=9000.0, constants=STANDARD,
+                                        guesses=[design.table1_guess()])
+    t4 = reference.impulse_times[3]
+    rv_servicer, rv_target = reference.states_after[3], reference.target_state(t4)
+    spans = np.array([table1.TABLE2_T_S[4], reference.coast_durations[4]])
+    assert spans[1] > 2 * spans[0]
+    times = np.concatenate([[0.0], spans])
+
+    def truth(rv0):
+        return solve_ivp(rhs, (0.0, spans[-1]), rv0, method='DOP853', t_eval=times, rtol=1e-12, atol=1e-9,
+                         args=(np.zeros(3),)).y.T[1:]
+    true_separation = truth(rv_servicer)[:, :3] - truth(rv_target)[:, :3]
+    errors = {}
+    for name in ('paper', 'first_order'):
+        model = ProcessModel(name)
+        predicted = model.coast(rv_servicer, spans)[:, :3] - model.coast(rv_target, spans)[:, :3]
+        errors[name] = np.linalg.norm(predicted - true_separation, axis=-1)
+    assert 3e3 < errors['paper'][0] < 6.5e3 and errors['paper'][1] > 10e3, errors
+    assert np.all(errors['first_order'] < 300.0), errors
+
+
 def test_first_order_model_is_off_by_under_1_km_over_7266_s():
     errors = position_errors('first_order', candidate_impulses(), T_PAPER)
     # Errata: 0.4-0.65 km near the equator (second-order J2 drift the mean rates lack), with or

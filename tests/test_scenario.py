@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import copy
 import os
+import re
 import subprocess
 import sys
 from pathlib import Path
@@ -206,3 +207,39 @@ def test_the_cli_refuses_an_out_folder_that_is_in_use(tmp_path):
                            str(out)], capture_output=True, text=True, timeout=60)
     assert proc.returncode == 2 and 'exists and is not an empty folder' in proc.stderr
     assert sorted(p.name for p in out.iterdir()) == ['results.json']
+
+
+def test_set_overrides_nested_parameters_and_reads_values_as_yaml(tmp_path):
+    path = write(tmp_path, VALID)
+    spec = load_scenario(path, overrides=['plant.inertia_kgm2=0.004', 'plant.gains.final.H=[1.0, 2.0]',
+                                          'controller.mode=bdot', 'sim_clock.end_s=2.0'])
+    params = spec.node_params('plant')
+    assert params['inertia_kgm2'] == 0.004 and params['gains'] == {'final': {'H': [1.0, 2.0]}}
+    assert params['field_body_t'] == [1.0e-5, 0.0, 0.0]          # untouched keys stay
+    assert spec.node_params('controller')['mode'] == 'bdot'
+    assert spec.clock.end_s == 2.0 and spec.clock.ticks == 21
+    assert spec.document['plant']['ros__parameters']['inertia_kgm2'] == 0.004   # kept in scenario.yaml as run
+    assert yaml.safe_load(path.read_text()) == VALID                            # the file is not changed
+
+
+@pytest.mark.parametrize('override, expected', [
+    ('plant.inertia_kgm2', 'expected NODE.PARAM=VALUE'),
+    ('inertia_kgm2=3', 'expected NODE.PARAM=VALUE'),
+    ('plnt.inertia_kgm2=3', "no node 'plnt' in scenario.nodes"),
+    ('plant.x=[1, 2', 'value is not valid YAML'),
+    ('sim_clock.step_s=fast', 'sim_clock.ros__parameters.step_s: must be a number'),
+])
+def test_a_bad_override_is_refused_naming_it(tmp_path, override, expected):
+    with pytest.raises(ScenarioError, match=re.escape(expected)):
+        load_scenario(write(tmp_path, VALID), overrides=[override])
+
+
+def test_the_cli_set_option_reaches_the_nodes_parameters(tmp_path):
+    path = write(tmp_path, VALID)
+    proc = subprocess.run([sys.executable, '-m', 'gnc_sim.orchestrator', 'check', str(path),
+                           '--set', 'sim_clock.end_s=3.0'], capture_output=True, text=True, timeout=60)
+    assert proc.returncode == 0, proc.stderr
+    assert '31 ticks of 0.1 s' in proc.stdout
+    proc = subprocess.run([sys.executable, '-m', 'gnc_sim.orchestrator', 'check', str(path),
+                           '--set', 'sim_clock.end_s=-1'], capture_output=True, text=True, timeout=60)
+    assert proc.returncode == 2 and 'end_s' in proc.stderr

@@ -9,14 +9,18 @@ same reference, a deterministic design):
   burn (the first recorded state at or after t_N + burn/2); ``closest_approach_m`` after t_N - burn/2;
 - ``total_delta_v_mps`` (sum of the commanded |dv|), ``reference_delta_v_mps`` (the reference's
   sum |dv_i|), ``delta_v_overhead_mps``; the reference's t_f;
-- per horizon (``horizons``): impulse, burn start, |dv|, cost, predicted miss, solve wall time,
-  generations, fallback; ``solve_time_s`` (list, one per solved horizon 1..N-1);
-- ``table2``: per orbit flown (Table 2 of the paper): averaged classical a, e, argument of perigee
-  over the recorded states of the coast, its duration T_i and the |dv_i| that ends it;
+- per horizon (``horizons``): impulse, kind (tracking (29), final (31), midcourse (a re-solve of (31),
+  not in the paper), match), burn start, |dv|, cost, predicted miss, solve wall time, generations,
+  fallback; ``solve_time_s`` (list, one per solved horizon before the last impulse);
+- ``table2``: per coast flown (Table 2 of the paper): averaged classical a, e, argument of perigee
+  (and the paper's omega = -argp) over the recorded states of the coast, its duration T_i and the
+  |dv_i| that ends it; ``table2_reference``: the designed reference's orbits the same way; the file
+  ``table2.md`` puts flown, reference and the paper's Table 2 side by side;
 - ``process_model``; ``completed``: the last impulse was commanded (the run reached t_N).
 Plots: ``rendezvous_distance.png`` (distance to the target and to the reference), ``rendezvous_xy.png``
-(the paper's Figs. 9-10), ``rendezvous_delta_v.png`` (commanded and reference Delta v per impulse, ECI
-components: Figs. 8 and 11).
+(the paper's Figs. 9-10), ``rendezvous_control.png`` (the commanded acceleration over each burn beside
+u_d: Fig. 8), ``rendezvous_delta_v.png`` (commanded minus reference Delta v per impulse, ECI components:
+Fig. 11, beside the commanded and reference Delta v).
 """
 
 from __future__ import annotations
@@ -26,6 +30,7 @@ from typing import Any, Mapping
 
 import numpy as np
 
+from gnc_core.guidance import table1
 from gnc_sim.orchestrator.rundir import node_parameters
 
 NS_PER_S = 1_000_000_000
@@ -97,9 +102,11 @@ def compute(run_dir, records: Mapping[str, list]) -> dict[str, Any]:
                              predicted_miss_m=float(s['predicted_miss_m']),
                              solve_wall_time_s=float(s['solve_wall_time_s']), generations=int(s['generations']),
                              fallback=_boolean(s.get('fallback', False)), message=str(s.get('message', ''))))
-    for h, c, d in zip(horizons, commands, dvs):
+    kinds = _kinds([h['horizon'] for h in horizons], reference.n_impulses)
+    for h, c, d, kind in zip(horizons, commands, dvs, kinds):
         h['burn_start_s'] = _stamp(c, 'burn_start')
         h['delta_v_mps'] = float(np.linalg.norm(d))
+        h['kind'] = kind
     figures['horizons'] = horizons
     figures['solve_time_s'] = [h['solve_wall_time_s'] for h in horizons if h['horizon'] < reference.n_impulses]
     ts, xs = _states(records.get('/servicer/orbit_state', []))
@@ -126,18 +133,33 @@ def compute(run_dir, records: Mapping[str, list]) -> dict[str, Any]:
             figures['closest_approach_m'] = float(dist[near].min())
         ref_dist = np.linalg.norm(xs[:, :3] - reference.state(ts)[:, :3], axis=1)
         figures['max_reference_deviation_m'] = float(ref_dist[ts <= t_n].max()) if np.any(ts <= t_n) else None
-        figures['table2'] = _table2(ts, xs, commands, dvs, mu, el)
+        figures['table2'] = _table2(ts, xs, commands, dvs, kinds, mu, el)
+        figures['table2_reference'] = _reference_table(reference)
+        (run_dir / 'table2.md').write_text(table2_markdown(figures['table2'], figures['table2_reference']))
         _plot(run_dir, common, dist, ts, ref_dist, xs, xt, reference, t_n)
-        _plot_delta_v(run_dir, np.array(dvs), reference.impulses.delta_v)
-        figures['plots'] = ['rendezvous_distance.png', 'rendezvous_xy.png', 'rendezvous_delta_v.png']
+        _plot_control(run_dir, commands, dvs, reference, float(flat.get('burn_duration_s', 30.0)))
+        _plot_delta_v(run_dir, np.array(dvs), kinds, reference.impulses.delta_v)
+        figures['plots'] = ['rendezvous_distance.png', 'rendezvous_xy.png', 'rendezvous_control.png',
+                            'rendezvous_delta_v.png']
+        figures['tables'] = ['table2.md']
     return figures
 
 
-def _table2(ts, xs, commands, dvs, mu, el):
-    """Per orbit flown: mean a [m], e, argument of perigee [deg] over its coast, T_i [s], |dv_i| [m/s]."""
+def _table2(ts, xs, commands, dvs, kinds, mu, el):
+    """Per coast flown (Table 2): averaged classical a [m], e, argument of perigee, T_i [s], |dv_i| [m/s].
+
+    The coast of orbit i runs from the end of burn i-1 to the start of burn i (the first from t = 0,
+    the last to the end of the record); T_i is the time between the midpoints of burns i-1 and i
+    (the equivalent impulse times; T_1 from t = 0), as the reference's coast durations. a and e are the averages of the osculating values over the
+    recorded states of the coast (the paper averages because J2 makes them oscillate); the argument
+    of perigee is the circular mean of the classical omega (``argp_deg``) and, for the comparison with
+    the paper, ``omega_paper_deg`` = -argp, the paper's omega under its literal convention (errata).
+    ``ended_by`` is the kind of the command that ends the coast (tracking, final, midcourse, match).
+    """
     edges = [0.0] + [_stamp(c, 'burn_start') for c in commands]
     ends = [_stamp(c, 'burn_start') + float(c['burn_duration_s']) for c in commands]
     starts = [0.0] + ends
+    impulse_times = [0.0] + [_stamp(c, 'burn_start') + 0.5 * float(c['burn_duration_s']) for c in commands]
     rows = []
     for i in range(len(edges)):
         end = edges[i + 1] if i + 1 < len(edges) else ts[-1] + 1
@@ -145,11 +167,80 @@ def _table2(ts, xs, commands, dvs, mu, el):
         if not np.any(mask):
             continue
         coe = el.cartesian_to_classical(xs[mask], mu)
-        rows.append(dict(orbit=i + 1, a_m=float(coe[:, 0].mean()), e=float(coe[:, 1].mean()),
-                         argp_deg=float(np.degrees(np.angle(np.mean(np.exp(1j * (coe[:, 3] + coe[:, 4])))))),
-                         T_s=float(edges[i + 1] - edges[i]) if i + 1 < len(edges) else None,
-                         delta_v_mps=float(np.linalg.norm(dvs[i])) if i < len(dvs) else None))
+        argp = float(np.degrees(np.angle(np.mean(np.exp(1j * coe[:, 4])))))
+        rows.append(dict(orbit=i + 1, a_m=float(coe[:, 0].mean()), e=float(coe[:, 1].mean()), argp_deg=argp,
+                         omega_paper_deg=-argp,
+                         T_s=float(impulse_times[i + 1] - impulse_times[i]) if i + 1 < len(edges) else None,
+                         delta_v_mps=float(np.linalg.norm(dvs[i])) if i < len(dvs) else None,
+                         ended_by=kinds[i] if i < len(kinds) else None))
     return rows
+
+
+def _reference_table(reference):
+    """The designed reference's orbits 1..N+1 as Table 2 rows (two-body: a, e exact; omega_paper, T_i, |dv_i|)."""
+    summary = reference.summary()
+    n = reference.n_impulses
+    return [dict(orbit=i + 1, a_m=summary['orbit_a_m'][i], e=summary['orbit_e'][i],
+                 omega_paper_deg=float(np.degrees(_wrap_pi(summary['orbit_omega_paper_rad'][i]))),
+                 T_s=summary['coast_durations_s'][i] if i < n else None,
+                 delta_v_mps=abs(summary['delta_v_mps'][i]) if i < n else None) for i in range(n + 1)]
+
+
+def _wrap_pi(angle):
+    """angle [rad] -> (-pi, pi]."""
+    return float(np.angle(np.exp(1j * angle)))
+
+
+def _cell(value, fmt):
+    return '-' if value is None else format(value, fmt)
+
+
+def table2_markdown(flown, reference_rows) -> str:
+    """Table 2 beside the paper's: flown (averaged), the designed reference, the paper's Table 2."""
+    lines = ['| orbit | ended by | a [km] flown / ref / paper | e flown / ref / paper | omega_paper [deg] flown / ref / paper '
+             '| T_i [s] flown / ref / paper | \\|dv_i\\| [km/s] flown / ref / paper |',
+             '| --- | --- | --- | --- | --- | --- | --- |']
+    paired = _pair_with_reference(flown)
+    for row, k in zip(flown, paired):
+        ref = reference_rows[k] if k < len(reference_rows) else None
+        paper = _paper_table2_row(k)
+        if row['ended_by'] == 'midcourse':     # T_i and dv_i of the reference belong to the orbit's last part
+            ref = ref and {**ref, 'T_s': None, 'delta_v_mps': None}
+            paper = paper and paper[:3] + (None, None)
+
+        def trio(flown_value, ref_value, paper_value, fmt):
+            return ' / '.join(_cell(v, fmt) for v in (flown_value, ref_value, paper_value))
+        km = (lambda v: None if v is None else v / 1e3)
+        lines.append(
+            f"| {row['orbit']} | {row['ended_by'] or '-'} "
+            f"| {trio(km(row['a_m']), km(ref['a_m']) if ref else None, paper[0] if paper else None, '.1f')} "
+            f"| {trio(row['e'], ref['e'] if ref else None, paper[1] if paper else None, '.4f')} "
+            f"| {trio(row['omega_paper_deg'], ref['omega_paper_deg'] if ref else None, paper[2] if paper else None, '.2f')} "
+            f"| {trio(row['T_s'], ref['T_s'] if ref else None, paper[3] if paper else None, '.1f')} "
+            f"| {trio(km(row['delta_v_mps']), km(ref['delta_v_mps']) if ref else None, paper[4] if paper else None, '.3f')} |")
+    totals = [sum(r['delta_v_mps'] or 0.0 for r in rows) / 1e3 for rows in (flown, reference_rows)]
+    lines.append(f"| sum | | | | | | {totals[0]:.3f} / {totals[1]:.3f} / "
+                 f"{sum(table1.TABLE2_DV_KMS):.3f} |")
+    return '\n'.join(lines) + '\n'
+
+
+def _paper_table2_row(k):
+    """Row k (0-based) of the paper's Table 2: (a [km], e, omega [deg], T_i [s] or None, |dv_i| [km/s] or None)."""
+    if k >= len(table1.TABLE2_A_KM):
+        return None
+    timed = k < len(table1.TABLE2_T_S)
+    return (table1.TABLE2_A_KM[k], table1.TABLE2_E[k], table1.TABLE2_OMEGA_DEG[k],
+            table1.TABLE2_T_S[k] if timed else None, table1.TABLE2_DV_KMS[k] if timed else None)
+
+
+def _pair_with_reference(flown):
+    """Reference orbit index (0-based) of each flown coast. A mid-course burn splits the reference's last
+    orbit into parts: the coast after it belongs to the same reference orbit as the one before it."""
+    out, midcourse_before = [], 0
+    for index, row in enumerate(flown):
+        out.append(index - midcourse_before)
+        midcourse_before += row.get('ended_by') == 'midcourse'
+    return out
 
 
 def _plot(run_dir, common, dist, ts, ref_dist, xs, xt, reference, t_n):
@@ -181,19 +272,81 @@ def _plot(run_dir, common, dist, ts, ref_dist, xs, xt, reference, t_n):
     plt.close(fig)
 
 
-def _plot_delta_v(run_dir, flown, reference):
+def _kinds(horizon_numbers, n_impulses):
+    """Kind of each command from its status' horizon number: tracking (29), final (31), midcourse (a
+    re-solve of (31), not in the paper), match (the last, velocity-matching impulse)."""
+    kinds, seen_final = [], False
+    for k in horizon_numbers:
+        if k >= n_impulses:
+            kinds.append('match')
+        elif k == n_impulses - 1:
+            kinds.append('midcourse' if seen_final else 'final')
+            seen_final = True
+        else:
+            kinds.append('tracking')
+    return kinds
+
+
+def _reference_partner(kinds):
+    """Index of the reference impulse each command stands for (None for a mid-course burn)."""
+    out, k = [], 0
+    for kind in kinds:
+        out.append(None if kind == 'midcourse' else k)
+        k += kind != 'midcourse'
+    return out
+
+
+def _plot_control(run_dir, commands, dvs, reference, burn_duration):
+    """Fig. 8: the commanded acceleration u(t) = dv / burn over each burn, ECI components, beside u_d."""
     import matplotlib
     matplotlib.use('Agg')
     import matplotlib.pyplot as plt
     fig, axes = plt.subplots(3, 1, figsize=(7, 6), sharex=True)
-    index = np.arange(1, len(flown) + 1)
+    starts = [_stamp(c, 'burn_start') for c in commands]
+    ref_starts = reference.impulse_times - 0.5 * burn_duration
     for c, ax in enumerate(axes):
-        ax.bar(index - 0.2, flown[:, c], 0.4, label='NMPC (commanded)')
-        ax.bar(index[:len(reference)] + 0.2, reference[:len(index), c], 0.4, label='reference u_d')
-        ax.set_ylabel(f'dv_{"xyz"[c]} ECI [m/s]')
+        for series, times, label, style in ((dvs, starts, 'NMPC u (commanded)', '-'),
+                                            (reference.impulses.delta_v, ref_starts, 'reference u_d', '--')):
+            t = np.repeat(np.array(times, dtype=float), 4) + np.tile([0, 0, burn_duration, burn_duration], len(times))
+            u = np.concatenate([[0.0, d[c], d[c], 0.0] for d in series]) / burn_duration
+            ax.plot(t, u, style, label=label, lw=1)
+        ax.set_ylabel(f'u_{"xyz"[c]} ECI [m/s^2]')
         ax.grid(True, alpha=0.3)
     axes[0].legend()
-    axes[-1].set_xlabel('impulse')
+    axes[-1].set_xlabel('t [s]')
+    fig.suptitle('control input (cf. the paper\'s Fig. 8)')
+    fig.tight_layout()
+    fig.savefig(run_dir / 'rendezvous_control.png', dpi=120)
+    plt.close(fig)
+
+
+def _plot_delta_v(run_dir, flown, kinds, reference):
+    """Fig. 11: commanded minus reference Delta v per impulse, ECI components (a mid-course burn's
+    reference is zero), beside the commanded Delta v itself."""
+    import matplotlib
+    matplotlib.use('Agg')
+    import matplotlib.pyplot as plt
+    partner = _reference_partner(kinds)
+    matched = np.array([reference[k] if k is not None and k < len(reference) else np.zeros(3) for k in partner])
+    fig, axes = plt.subplots(3, 2, figsize=(10, 6), sharex=True)
+    index = np.arange(1, len(flown) + 1)
+    labels = [f'{i}' if kind != 'midcourse' else f'{i}\n(mc)' for i, kind in zip(index, kinds)]
+    for c in range(3):
+        ax = axes[c, 0]
+        ax.bar(index, flown[:, c] - matched[:, c], 0.6)
+        ax.set_ylabel(f'dv_{"xyz"[c]} - u_d [m/s]')
+        ax.grid(True, alpha=0.3)
+        ax = axes[c, 1]
+        ax.bar(index - 0.2, flown[:, c], 0.4, label='NMPC (commanded)')
+        ax.bar(index + 0.2, matched[:, c], 0.4, label='reference u_d')
+        ax.set_ylabel(f'dv_{"xyz"[c]} ECI [m/s]')
+        ax.grid(True, alpha=0.3)
+    axes[0, 0].set_title("difference from the reference (cf. the paper's Fig. 11)")
+    axes[0, 1].set_title('commanded and reference')
+    axes[0, 1].legend()
+    for ax in axes[-1]:
+        ax.set_xticks(index, labels)
+        ax.set_xlabel('impulse')
     fig.tight_layout()
     fig.savefig(run_dir / 'rendezvous_delta_v.png', dpi=120)
     plt.close(fig)

@@ -1,6 +1,7 @@
 """Seed study of a rendezvous scenario: the same graph over disturbance seeds, median and worst figures.
 
     python -m nmpc_guidance.seeds [SCENARIO] --seeds N [--first-seed S] [--out DIR] [--in-process]
+                                  [--set NODE.PARAM=VALUE ...]
 
 Each seed is one ``./gnc run`` (``python -m gnc_sim.orchestrator run SCENARIO --seed s``, its own
 folder ``DIR/seed-<s>``); the seed goes to every node (the plant's disturbance streams, the GA).
@@ -22,13 +23,15 @@ KEYS = ('final_distance_m', 'final_relative_speed_mps', 'total_delta_v_mps', 're
         'delta_v_overhead_mps', 't_final_s', 'process_model')
 
 
-def study(scenario: str, seeds: list[int], out: Path, in_process: bool = False) -> dict:
+def study(scenario: str, seeds: list[int], out: Path, in_process: bool = False,
+          overrides: list[str] | tuple[str, ...] = ()) -> dict:
     out.mkdir(parents=True, exist_ok=True)
     rows, failed = [], []
     for seed in seeds:
         run_dir = out / f'seed-{seed}'
         command = [sys.executable, '-m', 'gnc_sim.orchestrator', 'run', scenario, '--seed', str(seed), '--out',
                    str(run_dir), '--no-progress'] + (['--in-process'] if in_process else [])
+        command += [arg for override in overrides for arg in ('--set', override)]
         proc = subprocess.run(command, capture_output=True, text=True)
         results_file = run_dir / 'results.json'
         results = json.loads(results_file.read_text()) if results_file.exists() else {}
@@ -45,7 +48,8 @@ def study(scenario: str, seeds: list[int], out: Path, in_process: bool = False) 
         print(f"seed {seed}: final distance {row['final_distance_m']:.1f} m, relative speed "
               f"{row['final_relative_speed_mps']:.3f} m/s, total dv {row['total_delta_v_mps']:.1f} m/s "
               f"(overhead {row['delta_v_overhead_mps']:.1f}), t_N {row['t_final_s']:.1f} s", file=sys.stderr)
-    summary = {'scenario': scenario, 'seeds': seeds, 'in_process': in_process, 'failed_seeds': failed, 'runs': rows}
+    summary = {'scenario': scenario, 'overrides': list(overrides), 'seeds': seeds, 'in_process': in_process,
+               'failed_seeds': failed, 'runs': rows}
     if rows:
         distances = [r['final_distance_m'] for r in rows]
         overheads = [r['delta_v_overhead_mps'] for r in rows]
@@ -65,11 +69,13 @@ def main(argv=None) -> int:
     parser.add_argument('--first-seed', type=int, default=1)
     parser.add_argument('--out', type=Path, default=Path('runs') / 'rendezvous-seeds')
     parser.add_argument('--in-process', action='store_true')
+    parser.add_argument('--set', action='append', default=[], metavar='NODE.PARAM=VALUE',
+                        help='a parameter override passed to every run (repeatable; as gnc run --set)')
     args = parser.parse_args(argv)
     if args.seeds < 1 or args.first_seed < 0:
         parser.error('--seeds must be >= 1 and --first-seed >= 0')
     summary = study(args.scenario, list(range(args.first_seed, args.first_seed + args.seeds)), args.out,
-                    args.in_process)
+                    args.in_process, args.set)
     if 'median_final_distance_m' in summary:
         print(f"{summary['process_model']}: median final distance {summary['median_final_distance_m']:.1f} m, worst "
               f"{summary['worst_final_distance_m']:.1f} m; median dv overhead "

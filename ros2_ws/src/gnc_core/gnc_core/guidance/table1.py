@@ -46,6 +46,18 @@ TABLE1_OMEGA_DEG = (10.0, -46.47, -37.41, 108.13, -175.8, 60.0)
 TABLE1_T_S = (89.7, 1885.0, 2809.0, 1156.0, 451.3)
 TABLE1_DV_KMS = (0.213, 0.255, 0.146, 0.812, 0.66)
 TABLE1_TF_S = 6391.0
+
+# --- Table 2 as printed (the paper's simulated NMPC trajectory, averaged elements): orbits 1..6; T_i [s]
+# and |Delta v_i| [km/s], i = 1..5. Its T_i sum to 7266.3 s (t_N = 7266.4 s in the text); its sum |Delta v_i|
+# exceeds Table 1's by 0.473 km/s (the text says 0.468).
+TABLE2_A_KM = (7000.0, 6680.0, 6450.0, 6680.0, 7820.0, 7500.0)
+TABLE2_E = (0.05, 0.051, 0.029, 0.0451, 0.121, 0.0)
+TABLE2_OMEGA_DEG = (10.0, 67.03, -2.38, 186.93, -31.52, 60.0)
+TABLE2_T_S = (89.7, 1885.0, 2809.0, 1156.0, 1326.6)
+TABLE2_DV_KMS = (0.216, 0.300, 0.530, 0.661, 0.852)
+TABLE2_TN_S = 7266.4
+TABLE2_OVERHEAD_TEXT_KMS = 0.468        # Sec. 5: "greater ... for 0.468 km/sec"
+TABLE2_FINAL_DISTANCE_KM = (3.0, 5.0)   # Sec. 5: "almost 4 km ... in the range [3,5] km"
 # Rounding half-widths of the printed columns (a to 10 km: all four transfer values are multiples of 10;
 # e to its printed decimals; omega to its printed decimals). Orbits 1 and 6 are given data, not rounded.
 TABLE1_A_HALF_WIDTH_KM = (0.0, 5.0, 5.0, 5.0, 5.0, 0.0)

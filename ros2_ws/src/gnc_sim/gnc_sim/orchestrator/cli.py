@@ -1,4 +1,4 @@
-"""Command line: ``./gnc run [SCENARIO] [--out DIR] [--seed N] [--in-process]`` and friends.
+"""Command line: ``./gnc run [SCENARIO] [--out DIR] [--seed N] [--in-process] [--set NODE.PARAM=VALUE]``.
 
 Exit codes: 0 ok; 1 the run failed (results.json names the culprit); 2 bad scenario or usage
 (nothing was started); 130 / 143 interrupted by SIGINT / SIGTERM.
@@ -31,12 +31,20 @@ def parser() -> argparse.ArgumentParser:
     run.add_argument('--in-process', action='store_true',
                      help='all nodes in this one process on one executor (same numbers)')
     run.add_argument('--no-progress', action='store_true', help='no progress lines on stderr')
+    _add_set_option(run)
     check = verbs.add_parser('check', help='validate a scenario without starting anything')
     check.add_argument('scenario', nargs='?', default='demo')
+    _add_set_option(check)
     check.add_argument('--in-process', action='store_true',
                        help='also check that every node can be built in-process')
     verbs.add_parser('list', help='list the scenarios in scenarios/')
     return top
+
+
+def _add_set_option(verb: argparse.ArgumentParser) -> None:
+    verb.add_argument('--set', action='append', default=[], metavar='NODE.PARAM=VALUE',
+                      help="override a node parameter of the scenario (repeatable; VALUE is YAML, "
+                      "e.g. --set guidance.process_model=paper --set sim_clock.end_s=600)")
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -63,7 +71,7 @@ def _list() -> int:
 
 
 def _check(args) -> int:
-    spec = load_scenario(args.scenario, in_process=args.in_process)
+    spec = load_scenario(args.scenario, in_process=args.in_process, overrides=args.set)
     print(f"scenario '{spec.name}' ({spec.path}) is valid: nodes "
           f"{', '.join(n.name for n in spec.nodes)}; mode {spec.clock.mode}; "
           f'{spec.clock.ticks} ticks of {spec.clock.step_s} s')
@@ -74,7 +82,8 @@ def _run(args) -> int:
     from . import results
     from .run import run_scenario
     result = run_scenario(args.scenario, out=args.out, seed=args.seed,
-                          in_process=args.in_process, progress=not args.no_progress)
+                          in_process=args.in_process, progress=not args.no_progress,
+                          overrides=args.set)
     for warning in result.results.get('warnings', []):
         print(f'warning: {warning}', file=sys.stderr)
     print(results.summary(result.results), file=sys.stderr)

@@ -64,16 +64,17 @@ class RunResult:
 def run_scenario(scenario: str | os.PathLike | Scenario = 'demo',
                  out: str | os.PathLike | None = None, seed: int | None = None,
                  in_process: bool = False, progress: bool = True,
-                 stream: TextIO | None = None) -> RunResult:
+                 stream: TextIO | None = None, overrides: list[str] | tuple[str, ...] = ()) -> RunResult:
     """Run a scenario (name, path or loaded Scenario); raises ScenarioError before any start.
 
     :param out: output folder (must not exist or be empty); default runs/<name>-<UTC stamp>.
     :param seed: overrides the scenario's seed for every node.
     :param in_process: all nodes in this process on one executor instead of one process each.
     :param progress: print progress (sim time, ticks/s, ETA) to ``stream`` (default stderr).
+    :param overrides: ``NODE.PARAM=VALUE`` parameter overrides (``--set``; scenario.apply_overrides).
     """
     spec = scenario if isinstance(scenario, Scenario) else load_scenario(
-        scenario, seed=seed, in_process=in_process)
+        scenario, seed=seed, in_process=in_process, overrides=overrides)
     out_dir = Path(out) if out is not None else rundir.default_run_dir(spec)
     rundir.check_out_dir(out_dir)
     stream = stream or sys.stderr

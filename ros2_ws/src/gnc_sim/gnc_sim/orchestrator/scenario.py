@@ -161,11 +161,13 @@ def resolve_path(scenario: str | os.PathLike) -> Path:
 
 
 def load_scenario(scenario: str | os.PathLike, seed: int | None = None,
-                  in_process: bool = False) -> Scenario:
+                  in_process: bool = False, overrides: list[str] | tuple[str, ...] = ()) -> Scenario:
     """Read, validate and resolve a scenario (name or path); raises ScenarioError.
 
     :param seed: overrides ``scenario.seed``; written as ``seed`` into every node's parameters.
     :param in_process: also check that every node can be built in-process (``NODE_CLASS``).
+    :param overrides: ``NODE.PARAM=VALUE`` strings (``--set``), applied before validation; see
+        :func:`apply_overrides`.
     """
     path = resolve_path(scenario)
     try:
@@ -176,7 +178,56 @@ def load_scenario(scenario: str | os.PathLike, seed: int | None = None,
         raise ScenarioError(f'{path}: cannot read: {exc.strerror}') from None
     if seed is not None and (isinstance(seed, bool) or not isinstance(seed, int) or seed < 0):
         raise ScenarioError(f'--seed: must be an integer >= 0, got {seed!r}')
+    if overrides:
+        document = apply_overrides(document, overrides)
     return validate(document, name=path.stem, path=path, seed=seed, in_process=in_process)
+
+
+def apply_overrides(document: Any, overrides: list[str] | tuple[str, ...]) -> dict:
+    """A copy of a scenario document with ``NODE.PARAM=VALUE`` overrides applied (``--set``).
+
+    PARAM may be dotted (``guidance.weights.final.H=[1000, 1000, 1000, 1, 1, 1]`` sets the nested
+    parameter ``weights.final.H`` of node ``guidance``). VALUE is read as YAML (``paper`` is a
+    string, ``2`` an integer, ``2.0`` a float, ``[1, 2]`` a list, ``true`` a boolean), then the
+    document is validated as a whole, so a bad value is reported like one in the file. The node
+    must be declared in ``scenario.nodes`` (or be the ``recorder``). The overrides are kept in the
+    run folder's scenario.yaml, so a run can be repeated from its folder alone.
+    """
+    if not isinstance(document, dict):
+        return document                      # validate() reports it
+    result = dict(document)
+    declared = set(result.get(RESERVED_KEY, {}).get('nodes', {}) or {}) if isinstance(
+        result.get(RESERVED_KEY), dict) else set()
+    for text in overrides:
+        target, sep, raw = str(text).partition('=')
+        node, dot, dotted = target.strip().partition('.')
+        if not sep or not dot or not dotted or not node:
+            raise ScenarioError(f"--set {text!r}: expected NODE.PARAM=VALUE, e.g. guidance.process_model=paper")
+        if node not in declared | {RECORDER_NAME}:
+            raise ScenarioError(f"--set {text!r}: no node '{node}' in {RESERVED_KEY}.nodes "
+                                f"({', '.join(sorted(declared))})")
+        try:
+            value = yaml.safe_load(raw) if raw.strip() else ''
+        except yaml.YAMLError as exc:
+            raise ScenarioError(f'--set {text!r}: value is not valid YAML: {_yaml_problem(exc)}') from None
+        keys = dotted.split('.')
+        section = dict(result.get(node) or {})
+        params = section.get('ros__parameters')
+        params = _set_nested(dict(params) if isinstance(params, dict) else {}, keys, value)
+        section['ros__parameters'] = params
+        result[node] = section
+    return result
+
+
+def _set_nested(mapping: dict, keys: list[str], value: Any) -> dict:
+    """mapping with mapping[k0][k1]...[kn] = value (copies along the path; dotted keys split too)."""
+    head, rest = keys[0], keys[1:]
+    if not rest:
+        mapping[head] = value
+        return mapping
+    child = mapping.get(head)
+    mapping[head] = _set_nested(dict(child) if isinstance(child, dict) else {}, rest, value)
+    return mapping
 
 
 def _yaml_problem(exc: yaml.YAMLError) -> str:
