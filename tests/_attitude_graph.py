@@ -17,6 +17,7 @@ import yaml
 from _processes import NodeProcesses, executable
 
 NS = 1_000_000_000
+REPO = Path(__file__).resolve().parent.parent
 
 
 def clock_params(end_s: float, participants: list[str], step_s: float = 0.2) -> dict:
@@ -88,3 +89,41 @@ def stamp_ns(msg) -> int:
 
 def vec(v) -> list[float]:
     return [v.x, v.y, v.z]
+
+
+def run_detumble_b(tmp_path: Path, env: dict[str, str], end_s: float, *, shared: dict | None = None,
+                   plant: dict | None = None, controller: dict | None = None,
+                   record: tuple[str, ...] = (), timeout_s: float = 150.0) -> Path:
+    """Run scenarios/detumble-b.yaml through the orchestrator (real processes) for ``end_s`` of sim
+    time with the given parameter changes (shared ``/**``, ``attitude_plant``, ``detumble_ctrl``)
+    and extra recorded topics; return the run folder (asserts the run succeeded)."""
+    import subprocess
+    import sys
+    document = yaml.safe_load((REPO / 'scenarios' / 'detumble-b.yaml').read_text())
+    document['sim_clock']['ros__parameters']['end_s'] = end_s
+    document['/**']['ros__parameters'].update(shared or {})
+    document['attitude_plant']['ros__parameters'].update(plant or {})
+    document['detumble_ctrl']['ros__parameters'].update(controller or {})
+    document['scenario']['record'] = list(document['scenario']['record']) + list(record)
+    path = tmp_path / 'detumble-b-short.yaml'
+    path.write_text(yaml.safe_dump(document, sort_keys=False))
+    out = tmp_path / 'run'
+    proc = subprocess.run([sys.executable, '-m', 'gnc_sim.orchestrator', 'run', str(path),
+                           '--out', str(out), '--no-progress'], env=env, capture_output=True,
+                          text=True, timeout=timeout_s)
+    assert proc.returncode == 0, proc.stderr[-3000:]
+    return out
+
+
+def recorded(out: Path, topic: str) -> tuple[list[float], list[dict]]:
+    """(stamps [s], rows) of a recorded topic of a run folder."""
+    from gnc_sim.orchestrator.recorder import read_csv
+    from gnc_sim.orchestrator.scenario import csv_name
+    rows = read_csv(out / csv_name(topic))
+    return [int(r['header.stamp.sec']) + int(r['header.stamp.nanosec']) / NS for r in rows], rows
+
+
+def columns(rows: list[dict], prefix: str):
+    """(K, 3) array of the x, y, z columns ``prefix.x`` ... of recorded rows."""
+    import numpy as np
+    return np.array([[float(r[f'{prefix}.{a}']) for a in 'xyz'] for r in rows])

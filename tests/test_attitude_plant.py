@@ -182,12 +182,22 @@ def test_core_rejects_bad_inertia():
                        [[1, 0.1, 0], [0.1, 2, 0], [0, 0, 2.5]])
 
 
-def test_orbit_state_input_matches_the_parameter_orbit():
+# (omega [rad/s], quaternion, field [T]) tolerances: the dipole to round-off; the IGRF's parameter
+# orbit is its 10 s table (interpolation error < 3e-4 nT = 3e-13 T), the orbit-state path ppigrf itself.
+ORBIT_STATE_TOLERANCES = {'dipole': (1e-13, 1e-12, 1e-17), 'igrf': (1e-11, 1e-10, 1e-12)}
+
+
+@pytest.mark.parametrize('field_model', ['dipole', 'igrf'])
+def test_orbit_state_input_matches_the_parameter_orbit(field_model):
     """Orbit samples (r, v) in ECI of the same circular orbit every 0.2 s (Hermite arc between them)
     give the states of the Eq. (5) orbit to ~round-off (the node test's tolerances; the arc errs by
-    ~3e-11 m per 0.2 s)."""
+    ~3e-11 m per 0.2 s), and with the IGRF those of its orbit table."""
+    import datetime
+    from gnc_core.attitude import igrf
+    model = None if field_model == 'dipole' else igrf.IgrfModel(datetime.datetime(2025, 1, 1))
     o = OrbitConfig(7021.0e3, 5855.0, math.radians(65.0), math.radians(20.0), math.radians(50.0),
-                    math.radians(30.0), geomag.PAPER_DIPOLE)
+                    math.radians(30.0), geomag.PAPER_DIPOLE, igrf=model)
+    tol_omega, tol_q, tol_b = ORBIT_STATE_TOLERANCES[field_model]
     sampled = SpacecraftPlant(CASE_B_MOMENTS, CASE_B_RATE, CASE_B_QUATERNION, o)
     reference = SpacecraftPlant(CASE_B_MOMENTS, CASE_B_RATE, CASE_B_QUATERNION, o)
 
@@ -198,12 +208,12 @@ def test_orbit_state_input_matches_the_parameter_orbit():
     sampled.orbit_sample = (0.0, *orbit_at(0))
     sampled.start(0)
     reference.start(0)
-    assert np.allclose(sampled.field_body(0.0), reference.field_body(0.0), rtol=0, atol=1e-17)
+    assert np.allclose(sampled.field_body(0.0), reference.field_body(0.0), rtol=0, atol=tol_b)
     dipole = [0.5, -0.3, 0.2]
     for k in range(1, 21):
         sampled.advance(k * 200_000_000, dipole, orbit_end=orbit_at(k * 200_000_000))
         reference.advance(k * 200_000_000, dipole)
-        assert np.allclose(sampled.omega, reference.omega, rtol=0, atol=1e-13), k
-        assert np.allclose(sampled.quaternion, reference.quaternion, rtol=0, atol=1e-12), k
+        assert np.allclose(sampled.omega, reference.omega, rtol=0, atol=tol_omega), k
+        assert np.allclose(sampled.quaternion, reference.quaternion, rtol=0, atol=tol_q), k
         assert np.allclose(sampled.field_body(k * 0.2), reference.field_body(k * 0.2), rtol=0,
-                           atol=1e-17), k
+                           atol=tol_b), k

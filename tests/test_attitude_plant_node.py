@@ -10,8 +10,10 @@ advanced with the dipoles it should have applied.
 from __future__ import annotations
 
 import numpy as np
+import pytest
 
 from _attitude_graph import NS, Processes, GraphTester, clock_params, stamp_ns, vec
+from test_attitude_plant import ORBIT_STATE_TOLERANCES
 
 CASE_B = {'inertia_kgm2': [0.33, 0.37, 0.35], 'initial_rate_radps': [0.604, -0.760, -0.384],
           'initial_quaternion': [-0.062, 0.925, -0.007, 0.375], 'inclination_deg': 65.0,
@@ -41,13 +43,37 @@ BAD_PARAMETERS = [
     ('orbit_source', {'orbit_source': 'gps'}, 'orbit_state'),
     ('neglect_field_rotation', {'neglect_field_rotation': True, 'orbit_source': 'orbit_state'},
      'orbit_source = parameters'),
+    ('field_model', {'field_model': 'wmm'}, 'dipole, igrf'),
+    ('field_epoch_utc', {'field_model': 'igrf', 'field_epoch_utc': '2031-06-01T00:00:00'},
+     'outside the IGRF validity 1900-01-01 to 2030-01-01'),
+    ('field_epoch_utc', {'field_model': 'igrf', 'field_epoch_utc': 'yesterday'}, 'ISO 8601'),
+    ('field_model', {'field_model': 'igrf', 'neglect_field_rotation': True},
+     'neglect_field_rotation = false'),
+]
+
+# sensors and duty cycling (attitude_plant.instruments): a second batch of processes
+SENSOR_BAD_PARAMETERS = [
+    ('magnetometer_sigma_t', {'magnetometer_sigma_t': -1.0e-7}, '>= 0'),
+    ('gyro_sigma_radps', {'gyro_sigma_radps': -1.0e-4}, '>= 0'),
+    ('magnetometer_bias_t[1]', {'magnetometer_bias_t': [0.0, float('nan'), 0.0]}, 'finite'),
+    ('gyro_bias_radps[2]', {'gyro_bias_radps': [0.0, 0.0, float('nan')]}, 'finite'),
+    ('magnetometer_coupling_t_per_am2[4]',
+     {'magnetometer_coupling_t_per_am2': [0.0] * 4 + [float('inf')] + [0.0] * 4}, 'finite'),
+    ('magnetometer_coupling_t_per_am2', {'magnetometer_coupling_t_per_am2': [0.0] * 3}, '9'),
+    ('duty_off_s', {'duty_off_s': 0.2, 'control_period_s': 0.2}, 'shorter than control_period_s'),
+    ('duty_off_s', {'duty_off_s': 0.02, 'control_period_s': 0.0}, 'shorter than control_period_s'),
+    ('duty_off_s', {'duty_off_s': -0.02, 'control_period_s': 0.2}, '>= 0'),
+    ('duty_off_s', {'duty_off_s': 0.02, 'control_period_s': 0.2, 'orbit_source': 'orbit_state'},
+     'orbit_source = parameters'),
+    ('seed', {'seed': -3}, 'integer >= 0'),
 ]
 
 
-def test_bad_parameters_exit_2_naming_the_parameter(tmp_path, ros_env):
+@pytest.mark.parametrize('cases', [BAD_PARAMETERS, SENSOR_BAD_PARAMETERS], ids=['plant', 'sensors'])
+def test_bad_parameters_exit_2_naming_the_parameter(tmp_path, ros_env, cases):
     with Processes(tmp_path, ros_env) as procs:
         started = [(name, text, procs.start(f'attitude_plant_{i}', 'attitude_plant', None, params))
-                   for i, (name, params, text) in enumerate(BAD_PARAMETERS)]
+                   for i, (name, params, text) in enumerate(cases)]
         for i, (name, text, proc) in enumerate(started):
             assert proc.wait(timeout=30) == 2, procs.log(f'attitude_plant_{i}')
             log = procs.log(f'attitude_plant_{i}')
@@ -151,17 +177,21 @@ def test_scripted_commands_zero_order_hold_and_bad_commands(tmp_path, ros_env, r
 
 # -- node: the orbit from an orbit plant's OrbitState ---------------------------------------------
 
-def test_orbit_from_an_orbit_state_matches_the_parameter_orbit(tmp_path, ros_env, ros_domain):
+@pytest.mark.parametrize('field_model', ['dipole', 'igrf'])
+def test_orbit_from_an_orbit_state_matches_the_parameter_orbit(tmp_path, ros_env, ros_domain,
+                                                               field_model):
     """A scripted orbit plant (circular orbit, ECI) and controller in this process; the plant in
     orbit_state mode must give the states of the parameter (Eq. (5)) plant to ~round-off (Eq. (5)
-    and the ECI dipole agree to round-off; the Hermite arc errs by ~3e-11 m per 0.2 s)."""
+    and the ECI dipole agree to round-off; the Hermite arc errs by ~3e-11 m per 0.2 s); with the
+    IGRF, those of the parameter plant's orbit table (tolerances of tests/test_attitude_plant.py)."""
     from geometry_msgs.msg import Vector3
     from gnc_core.attitude import field as geomag
     from gnc_msgs.msg import AttitudeState, DipoleCommand, OrbitState
 
     from gnc_sim import lockstep
     params = dict(CASE_B, orbit_source='orbit_state', raan_deg=20.0, beta_m_deg=50.0,
-                  arg_lat0_deg=30.0)
+                  arg_lat0_deg=30.0, field_model=field_model)
+    tol_omega, tol_q, tol_b = ORBIT_STATE_TOLERANCES[field_model]
     _, c = plant_model(params)
     o = c['orbit']
     dipole = [0.5, -0.3, 0.2]
@@ -218,10 +248,10 @@ def test_orbit_from_an_orbit_state_matches_the_parameter_orbit(tmp_path, ros_env
     assert 'a non-finite position or velocity' in log
     reference, _ = plant_model(dict(params, orbit_source='parameters'))
     reference.start(0)
-    assert np.allclose(states[0][2], reference.field_body(0.0), rtol=0, atol=1e-17)
+    assert np.allclose(states[0][2], reference.field_body(0.0), rtol=0, atol=tol_b)
     for k in range(1, 21):
         reference.advance(k * 200_000_000, dipole)
         omega, q, b = states[k * 200_000_000]
-        assert np.allclose(omega, reference.omega, rtol=0, atol=1e-13), k
-        assert np.allclose(q, reference.quaternion, rtol=0, atol=1e-12), k
-        assert np.allclose(b, reference.field_body(k * 0.2), rtol=0, atol=1e-17), k
+        assert np.allclose(omega, reference.omega, rtol=0, atol=tol_omega), k
+        assert np.allclose(q, reference.quaternion, rtol=0, atol=tol_q), k
+        assert np.allclose(b, reference.field_body(k * 0.2), rtol=0, atol=tol_b), k

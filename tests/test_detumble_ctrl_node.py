@@ -5,24 +5,24 @@ whole graph.
 - Node: bad parameters exit 2 naming the parameter; a scripted plant in this process sends good,
   NaN, zero-field, over-saturating and out-of-order states; the commands must be the core laws'
   (bit for bit) or zero where the state was bad; the B-dot laws use the backward difference of the
-  field samples.
+  field samples at the control instants (gnc_core.detumble.sampled.SampledLaw).
 - Graph: case B through sim clock + attitude_plant + detumble_ctrl (orchestrator, real
   processes) gives the same |omega|(t) as gnc_core.detumble.simulate with the same zero-order hold
-  (0.2 s) and step rule, to round-off (measured: 5e-15 rad/s over 600 s).
+  (0.2 s) and step rule, to round-off (measured: 5e-15 rad/s over 600 s); for the two B-dot laws
+  the same as simulate(field_rate='sampled') (measured: < 1e-15 rad/s over 0.05 orbit).
 """
 
 from __future__ import annotations
 
 import json
 import math
-import subprocess
-import sys
 
 import numpy as np
 import pytest
 import yaml
 
-from _attitude_graph import NS, GraphTester, Processes, clock_params, stamp_ns, vec
+from _attitude_graph import (NS, GraphTester, Processes, clock_params, columns, recorded,
+                            run_detumble_b, stamp_ns, vec)
 
 REPO = __import__('pathlib').Path(__file__).resolve().parent.parent
 CASE_B = {'inertia_kgm2': [0.33, 0.37, 0.35], 'inclination_deg': 65.0,
@@ -73,6 +73,7 @@ BAD_PARAMETERS = [
     ('gain_scale', {'gain_scale': 0.0}, '> 0'),
     ('gain_xi', {'gain_xi': 'mean'}, 'initial'),
     ('max_dipole_am2', {'max_dipole_am2': -2.0}, '> 0'),
+    ('inputs', {'inputs': 'estimator'}, 'sensors'),
 ]
 
 
@@ -102,16 +103,27 @@ def scripted_state(t_ns: int):
     return bad.get(k, (omega, field))
 
 
+def scripted_measurement(t_ns: int):
+    """(gyro omega, magnetometer field) the scripted plant publishes at t: the state's, offset and
+    scaled (so a controller fed the truth would give other commands)."""
+    omega, field = scripted_state(t_ns)
+    return [w + 1e-3 for w in omega], [1.01 * b for b in field]
+
+
 def run_scripted_plant(tmp_path, ros_env, domain_id, nodes, end_s, extra=None):
     """Clock + the given controller nodes {name: (params, command topic)}; this process publishes
     the states; returns ({node: {stamp: (dipole, saturated)}}, logs)."""
     from geometry_msgs.msg import Vector3
     from gnc_msgs.msg import AttitudeState, DipoleCommand
+    from sensor_msgs.msg import Imu, MagneticField
 
     from gnc_sim import lockstep
     commands = {name: {} for name in nodes}
     tester = GraphTester(domain_id, lambda t: publish(t) or True)
     pub = tester.node.create_publisher(AttitudeState, '/attitude/state', lockstep.DATA_QOS)
+    gyro_pub = tester.node.create_publisher(Imu, '/attitude/gyro', lockstep.DATA_QOS)
+    mag_pub = tester.node.create_publisher(MagneticField, '/attitude/magnetometer',
+                                           lockstep.DATA_QOS)
 
     def send(t_ns, omega, field):
         msg = AttitudeState()
@@ -121,6 +133,16 @@ def run_scripted_plant(tmp_path, ros_env, domain_id, nodes, end_s, extra=None):
         msg.magnetic_field_body_t = Vector3(x=field[0], y=field[1], z=field[2])
         msg.q_orbit_to_body.w = 1.0
         pub.publish(msg)
+        omega_m, field_m = scripted_measurement(t_ns)
+        gyro, mag = Imu(), MagneticField()
+        gyro.header.stamp = mag.header.stamp = msg.header.stamp
+        gyro.angular_velocity = Vector3(x=omega_m[0], y=omega_m[1], z=omega_m[2])
+        mag.magnetic_field = Vector3(x=field_m[0], y=field_m[1], z=field_m[2])
+        first, second = (gyro_pub, gyro), (mag_pub, mag)
+        if (t_ns // 200_000_000) % 2:                        # both arrival orders
+            first, second = second, first
+        first[0].publish(first[1])
+        second[0].publish(second[1])
 
     def publish(t_ns):
         for stamp, omega, field in (extra or {}).get(t_ns, []):
@@ -176,56 +198,78 @@ def test_rate_feedback_commands_and_bad_states(tmp_path, ros_env, ros_domain):
 
 def test_bdot_laws_use_the_backward_difference_at_the_control_period(tmp_path, ros_env,
                                                                     ros_domain):
+    """db/dt from the last valid control-instant sample (t = k 0.4 s), not from the tick between
+    (0.2 s): a coil limit high enough that nothing saturates, so the two differ (checked)."""
     from gnc_core.detumble import laws
-    nodes = {'ctrl_bdot': ({'law': 'bdot', 'control_period_s': 0.4}, '/test/bdot'),
-             'ctrl_modified': ({'law': 'bdot_modified', 'control_period_s': 0.4}, '/test/modified')}
+    big = {'control_period_s': 0.4, 'max_dipole_am2': 1.0e4}
+    nodes = {'ctrl_bdot': (dict(big, law='bdot'), '/test/bdot'),
+             'ctrl_modified': (dict(big, law='bdot_modified'), '/test/modified')}
     commands, logs = run_scripted_plant(tmp_path, ros_env, ros_domain.domain_id, nodes, 2.4)
     for name, (params, _) in nodes.items():
         got = commands[name]
         d = config(**params)['design']
+
+        def law(field, rate):
+            raw = (laws.bdot(rate, d.bdot_gain) if d.law == 'bdot'
+                   else laws.modified_bdot(field, rate, d.gain_nms))
+            return laws.saturate(raw, 1.0e4, 'clip')
+
         assert sorted(got) == [k * 400_000_000 for k in range(7)], name   # control instants only
         assert got[0] == ([0.0, 0.0, 0.0], [False] * 3)      # no previous sample yet
         assert got[400_000_000] == ([0.0, 0.0, 0.0], [False] * 3)   # a zero-field state
-        last = (0.0, scripted_state(0)[1])                   # the last valid field sample
-        for k in range(1, 13):
+        last = (0.0, scripted_state(0)[1])                   # the last valid control-instant sample
+        differs = 0
+        for k in range(4, 13, 2):                            # control instants after the bad states
             t = k * 200_000_000
             omega, field = scripted_state(t)
-            if not (np.all(np.isfinite(omega)) and np.all(np.isfinite(field))
-                    and np.linalg.norm(field) > 0):
-                continue                                     # bad states: not sampled (k = 1..3)
-            if t in got:
-                rate = (np.array(field) - last[1]) / (k * 0.2 - last[0])
-                raw = (laws.bdot(rate, d.bdot_gain) if d.law == 'bdot'
-                       else laws.modified_bdot(field, rate, d.gain_nms))
-                expected, flags = laws.saturate(raw, 2.0, 'clip')
-                assert np.allclose(got[t][0], expected, rtol=1e-14, atol=0), (name, t)
-                assert got[t][1] == flags.tolist()
+            rate = (np.array(field) - last[1]) / (k * 0.2 - last[0])
+            expected, flags = law(field, rate)
+            assert np.allclose(got[t][0], expected, rtol=1e-14, atol=0), (name, t)
+            assert got[t][1] == flags.tolist() == [False] * 3
+            tick_before = np.array(scripted_state(t - 200_000_000)[1])   # the tick in between
+            if k > 4:                                        # (at k = 4 it is a bad state)
+                tick_rate = (np.array(field) - tick_before) / 0.2
+                differs += not np.allclose(got[t][0], law(field, tick_rate)[0], rtol=1e-6, atol=0)
             last = (k * 0.2, field)
+        assert differs >= 4, name        # the tick difference would have given other commands
         assert 'K = ' in logs['ctrl_bdot'] and 'law bdot_modified' in logs['ctrl_modified']
+
+
+def test_sensor_inputs_use_the_measurements_of_the_same_stamp(tmp_path, ros_env, ros_domain):
+    """inputs: sensors: the rate law from /attitude/gyro + /attitude/magnetometer (whatever order
+    they arrive in), not from /attitude/state; bad measurements give zero dipole."""
+    from gnc_core.detumble import laws
+    params = {'law': 'rate_feedback', 'inputs': 'sensors'}
+    commands, logs = run_scripted_plant(tmp_path, ros_env, ros_domain.domain_id,
+                                        {'ctrl_sensors': (params, '/attitude/dipole_command')}, 1.4)
+    got = commands['ctrl_sensors']
+    assert sorted(got) == [k * 200_000_000 for k in range(8)]
+    gain = config()['design'].gain_nms
+    for t, (dipole, _) in got.items():
+        k = t // 200_000_000
+        if k in (1, 2, 3):
+            assert dipole == [0.0, 0.0, 0.0], k
+            continue
+        omega, field = scripted_measurement(t)
+        expected = laws.saturate(laws.rate_feedback(omega, field, gain), 2.0, 'clip')[0]
+        truth = laws.saturate(laws.rate_feedback(*scripted_state(t), gain), 2.0, 'clip')[0]
+        assert dipole == expected.tolist(), k
+        assert k == 4 or not np.allclose(dipole, truth, rtol=1e-6, atol=0), k   # (k = 4 saturates)
+    assert 'inputs sensors' in logs['ctrl_sensors']
+    assert 'angular velocity is not finite' in logs['ctrl_sensors']
 
 
 # -- the graph against the core library ----------------------------------------------------------
 
 def test_graph_gives_the_core_librarys_omega_history_to_round_off(tmp_path, ros_env):
     from gnc_core.detumble import paper_cases, simulate
-
-    from gnc_sim.orchestrator.recorder import read_csv
     end_s = 300.0
-    document = yaml.safe_load((REPO / 'scenarios' / 'detumble-b.yaml').read_text())
-    document['sim_clock']['ros__parameters']['end_s'] = end_s
-    path = tmp_path / 'detumble-b-short.yaml'
-    path.write_text(yaml.safe_dump(document, sort_keys=False))
-    out = tmp_path / 'run'
-    proc = subprocess.run([sys.executable, '-m', 'gnc_sim.orchestrator', 'run', str(path),
-                           '--out', str(out), '--no-progress'], env=ros_env, capture_output=True,
-                          text=True, timeout=150)
-    assert proc.returncode == 0, proc.stderr[-3000:]
+    out = run_detumble_b(tmp_path, ros_env, end_s)
     results = json.loads((out / 'results.json').read_text())
     figures = results['figures']
-    rows = read_csv(out / 'attitude__state.csv')
+    t, rows = recorded(out, '/attitude/state')
     assert len(rows) == 1501
-    omega = np.array([[float(r[f'angular_velocity_body_radps.{a}']) for a in 'xyz'] for r in rows])
-    t = np.array([int(r['header.stamp.sec']) + int(r['header.stamp.nanosec']) / NS for r in rows])
+    omega = columns(rows, 'angular_velocity_body_radps')
     core = simulate.simulate(**dict(paper_cases.case_b(end_s / paper_cases.PERIOD),
                                     control_period=0.2, record_interval=0.2))
     assert np.allclose(core.history['t'], t, rtol=0, atol=1e-9)
@@ -248,6 +292,28 @@ def test_graph_gives_the_core_librarys_omega_history_to_round_off(tmp_path, ros_
         assert key in p
     assert (out / 'detumbling.png').stat().st_size > 10_000
     assert len((out / 'omega_norm.csv').read_text().splitlines()) == 1502
+
+
+@pytest.mark.parametrize('law, core_law', [('bdot', 'bdot'), ('bdot_modified', 'modified_bdot')])
+def test_graph_bdot_laws_give_the_core_sampled_bdot_to_round_off(tmp_path, ros_env, law, core_law):
+    """0.05 orbit of case B with each B-dot law: the graph's |omega|(t) equals
+    simulate(field_rate='sampled') (the same SampledLaw, same 0.2 s hold) to round-off, and differs
+    from the exact-derivative B-dot by far more (so the test can tell them apart)."""
+    from gnc_core.detumble import paper_cases, simulate
+    end_s = 292.8                                        # 0.05 orbit (292.75 s), 1464 periods
+    out = run_detumble_b(tmp_path, ros_env, end_s, controller={'law': law})
+    t, rows = recorded(out, '/attitude/state')
+    rate = np.linalg.norm(columns(rows, 'angular_velocity_body_radps'), axis=1)
+    runs = {kind: simulate.simulate(**dict(paper_cases.case_b(end_s / paper_cases.PERIOD),
+                                           law=core_law, control_period=0.2, record_interval=0.2,
+                                           field_rate=kind)) for kind in ('sampled', 'exact')}
+    assert len(rows) == 1465 and np.allclose(runs['sampled'].history['t'], t, rtol=0, atol=1e-9)
+    core = {k: np.linalg.norm(r.history['omega'][0], axis=1) for k, r in runs.items()}
+    # round-off: ~1e-16 per step of a quantity ~1 rad/s, over ~1e4 RK4 steps
+    assert np.abs(rate - core['sampled']).max() < 1e-12, np.abs(rate - core['sampled']).max()
+    assert np.abs(rate - core['exact']).max() > 1e-6
+    p = json.loads((out / 'results.json').read_text())['figures']['parameters']
+    assert p['law'] == law and 'control-instant' in p['field_rate_for_bdot']
 
 
 # -- figures (no ROS) ----------------------------------------------------------------------------

@@ -171,7 +171,8 @@ def test_command_line_rejects_bad_gain(tmp_path):
     assert proc.returncode == 2 and 'gain_scales' in proc.stderr
 
 
-@pytest.mark.parametrize('name', ['detumble-a', 'detumble-a-star', 'detumble-b', 'detumble-c'])
+@pytest.mark.parametrize('name', ['detumble-a', 'detumble-a-star', 'detumble-b', 'detumble-c',
+                                  'detumble-b-sensors', 'detumble-b-duty'])
 def test_scenario_files_validate(name):
     proc = subprocess.run([sys.executable, '-m', 'gnc_sim.orchestrator', 'check', name], cwd=ROOT,
                           capture_output=True, text=True, timeout=60)

@@ -10,6 +10,13 @@ Topics (all DATA_QOS: reliable, transient-local):
   angular velocity in body axes, field in body axes;
 - publishes ``/attitude/magnetic_field`` (sensor_msgs/MagneticField, frame ``body``, T) every tick,
   the same field (an ideal magnetometer; covariance all zero = unknown);
+- publishes the measurements every tick, frame ``body``: ``/attitude/magnetometer``
+  (sensor_msgs/MagneticField: b + C m_applied + bias + noise, covariance sigma^2 I) and
+  ``/attitude/gyro`` (sensor_msgs/Imu: angular_velocity = omega + bias + noise with its covariance;
+  orientation_covariance[0] = linear_acceleration_covariance[0] = -1, "no data", as the message
+  defines); ideal (= truth) with the default zero sigma, bias and coupling (:mod:`.instruments`);
+- duty cycling (``duty_off_s`` > 0): the coils are off over [t_k - duty_off_s, t_k) before each
+  control instant t_k; the tick is integrated in two pieces split at the switching instant;
 - subscribes ``/attitude/dipole_command`` (gnc_msgs/DipoleCommand, stamped with the state it
   answers) and holds it (zero-order hold) from its stamp until the next one;
 - publishes ``/attitude/applied_dipole`` (gnc_msgs/DipoleCommand) once per accepted command: the
@@ -52,14 +59,16 @@ import math
 import numpy as np
 from rclpy.node import Node
 
-from gnc_core.attitude import plant
+from gnc_core.attitude import plant, sensors
 from gnc_sim import lockstep
 from gnc_sim.lockstep import ParameterError
 
-from . import core, params
+from . import core, field_model, instruments, params
 
 STATE_TOPIC = '/attitude/state'
 FIELD_TOPIC = '/attitude/magnetic_field'
+MAGNETOMETER_TOPIC = '/attitude/magnetometer'
+GYRO_TOPIC = '/attitude/gyro'
 COMMAND_TOPIC = '/attitude/dipole_command'
 APPLIED_TOPIC = '/attitude/applied_dipole'
 # Table 1, cases A and B (normalised at start-up)
@@ -82,7 +91,7 @@ def plant_config(node) -> dict:
         "paper's (q1, q2, q3, q4), scalar last; normalised at start-up"), (4,))
     if math.sqrt(sum(v * v for v in q_raw)) < 1e-6:
         raise ParameterError('initial_quaternion', f'must not be (nearly) zero, got {q_raw!r}')
-    orbit = params.declare_orbit(node)
+    orbit = field_model.declare(node, params.declare_orbit(node))
     limit, mode = params.declare_saturation(node)
     period_ns = params.declare_control_period_ns(node)
     step_angle = lockstep.number('step_angle_rad', params.get(
@@ -106,10 +115,13 @@ def plant_config(node) -> dict:
     if source == 'orbit_state' and orbit.neglect_field_rotation:
         raise ParameterError('neglect_field_rotation', "case A* (frozen field) needs "
                              "orbit_source = parameters")
+    sensing = instruments.declare(node, period_ns)
+    if source == 'orbit_state' and sensing['duty_off_ns'] > 0:
+        raise ParameterError('duty_off_s', 'duty cycling needs orbit_source = parameters')
     return dict(inertia=inertia, omega0=np.array(omega0), q0=np.array(q_raw), orbit=orbit,
                 max_dipole=limit, saturation=mode, control_period_ns=period_ns,
                 step_angle=step_angle, max_step=max_step, orbit_source=source,
-                orbit_state_topic=topic, spacecraft=spacecraft)
+                orbit_state_topic=topic, spacecraft=spacecraft, **sensing)
 
 
 class AttitudePlant(Node):
@@ -120,12 +132,14 @@ class AttitudePlant(Node):
     def __init__(self, **kwargs) -> None:
         super().__init__(self.DEFAULT_NAME, **kwargs)
         from gnc_msgs.msg import AttitudeState, DipoleCommand
-        from sensor_msgs.msg import MagneticField
+        from sensor_msgs.msg import Imu, MagneticField
         self.config = plant_config(self)
         c = self.config
         self.model = plant.SpacecraftPlant(c['inertia'], c['omega0'], c['q0'], c['orbit'],
                                            c['step_angle'], c['max_step'])
         self.period_ns = c['control_period_ns']
+        self.instruments = instruments.Instruments(c['sensors'], c['seed'], self.period_ns,
+                                                   c['duty_off_ns'])
         self.held = np.zeros(3)                  # dipole applied now [A m^2, body]
         self.held_stamp_ns: int | None = None    # stamp of the command being held
         self._command: tuple[int, np.ndarray] | None = None  # accepted command for model.t_ns
@@ -136,6 +150,16 @@ class AttitudePlant(Node):
         self._state.header.frame_id = 'body'
         self._field = MagneticField()
         self._field.header.frame_id = 'body'
+        self._magnetometer = MagneticField()
+        self._magnetometer.header.frame_id = 'body'
+        self._magnetometer.magnetic_field_covariance = sensors.covariance_row_major(
+            c['sensors'].magnetometer_sigma_t)
+        self._gyro = Imu()
+        self._gyro.header.frame_id = 'body'
+        self._gyro.angular_velocity_covariance = sensors.covariance_row_major(
+            c['sensors'].gyro_sigma_radps)
+        self._gyro.orientation_covariance[0] = -1.0           # no orientation estimate
+        self._gyro.linear_acceleration_covariance[0] = -1.0   # no accelerometer
         self._applied = DipoleCommand()
         self._applied.header.frame_id = 'body'
         self.orbit_mode = c['orbit_source'] == 'orbit_state'
@@ -147,6 +171,9 @@ class AttitudePlant(Node):
                                      lockstep.DATA_QOS)
         self._state_pub = self.create_publisher(AttitudeState, STATE_TOPIC, lockstep.DATA_QOS)
         self._field_pub = self.create_publisher(MagneticField, FIELD_TOPIC, lockstep.DATA_QOS)
+        self._magnetometer_pub = self.create_publisher(MagneticField, MAGNETOMETER_TOPIC,
+                                                       lockstep.DATA_QOS)
+        self._gyro_pub = self.create_publisher(Imu, GYRO_TOPIC, lockstep.DATA_QOS)
         self._applied_pub = self.create_publisher(DipoleCommand, APPLIED_TOPIC, lockstep.DATA_QOS)
         self.create_subscription(DipoleCommand, COMMAND_TOPIC, self._on_command, lockstep.DATA_QOS)
         self.participant = lockstep.LockstepParticipant(self, self._on_tick)
@@ -159,6 +186,7 @@ class AttitudePlant(Node):
             f'|omega0| = {np.linalg.norm(c["omega0"]):.6f} rad/s, coil limit {c["max_dipole"]} A m^2 '
             f'({c["saturation"]}), control period {self.period_ns / lockstep.NS_PER_S} s '
             f'(0 = every tick)')
+        self.get_logger().info(field_model.describe(o))
 
     # -- ticks ---------------------------------------------------------------------------------
     def _on_tick(self, t_ns: int) -> bool:
@@ -207,7 +235,8 @@ class AttitudePlant(Node):
             self.model.advance(self._parked_ns, self.held, orbit_end=orbit)
             self._orbits = {t: o for t, o in self._orbits.items() if t > self.model.t_ns}
         else:
-            self.model.advance(self._parked_ns, self.held)
+            for _, end, on in self.instruments.segments(self.model.t_ns, self._parked_ns):
+                self.model.advance(end, self.held if on else np.zeros(3))
         self._parked_ns = None
         self._command = None
         self._publish()
@@ -343,6 +372,14 @@ class AttitudePlant(Node):
         field.magnetic_field.x, field.magnetic_field.y, field.magnetic_field.z = f.x, f.y, f.z
         self._state_pub.publish(msg)
         self._field_pub.publish(field)
+        b_meas, w_meas = self.instruments.measure(t_ns, b, omega, self.held)
+        mag, gyro = self._magnetometer, self._gyro
+        mag.header.stamp = gyro.header.stamp = msg.header.stamp
+        mag.magnetic_field.x, mag.magnetic_field.y, mag.magnetic_field.z = (float(v) for v in b_meas)
+        w = gyro.angular_velocity
+        w.x, w.y, w.z = (float(v) for v in w_meas)
+        self._magnetometer_pub.publish(mag)
+        self._gyro_pub.publish(gyro)
 
     def _publish_applied(self, stamp_ns: int, dipole: np.ndarray, saturated) -> None:
         msg = self._applied

@@ -13,10 +13,13 @@ inclination on the geomagnetic equator at t = 0, as ``gnc_core.detumble.simulate
 'inclination' (xi_m = i) or 'value' (``gain_xi_deg``). |b_mean| of the B-dot gain: ``mean_field_t``
 if given, else the orbit mean of |b| for that xi_m (``gnc_core.attitude.field.mean_field_magnitude``).
 
-Field derivative of the B-dot laws: the controller sees only the measured field, so db/dt is the
-backward difference of the last two valid field samples it received (normally one clock step
-apart: the plant publishes every tick): what a flight B-dot does, not the exact derivative the
-core's ``simulate`` uses. The first sample has no derivative: zero dipole.
+The law with its memory is ``gnc_core.detumble.sampled.SampledLaw`` (:func:`sampled_law`), the
+same code ``gnc_core.detumble.simulate`` runs with ``field_rate='sampled'``: the B-dot laws take
+db/dt as the backward difference of the field samples at the control instants (the last valid
+one before), what a flight B-dot does. The first sample has no derivative: zero dipole.
+
+Inputs (``INPUTS``): ``truth`` (the plant's /attitude/state) or ``sensors`` (its magnetometer and
+gyro measurements: the rate law from gyro + magnetometer, the B-dot laws from the magnetometer).
 """
 
 from __future__ import annotations
@@ -27,9 +30,11 @@ from dataclasses import dataclass
 import numpy as np
 
 from gnc_core.attitude import field as geomag
-from gnc_core.detumble import laws
+from gnc_core.detumble import laws, sampled
 
 LAWS = ('rate_feedback', 'bdot', 'bdot_modified')
+CORE_LAWS = dict(zip(LAWS, sampled.LAWS))      # node name -> gnc_core name
+INPUTS = ('truth', 'sensors')
 GAIN_XI = ('initial', 'inclination', 'value')
 MIN_FIELD_T = 1e-12  # |b| below this is treated as no field (the geomagnetic field is ~1e-5 T)
 
@@ -94,33 +99,8 @@ def check_state(omega, field, quaternion=None) -> str | None:
     return None
 
 
-class DetumbleLaw:
-    """The selected law with its memory (the previous field sample, for the B-dot laws)."""
-
-    def __init__(self, d: Design) -> None:
-        self.design = d
-        self._previous: tuple[float, np.ndarray] | None = None   # (t [s], b [T]) last valid sample
-
-    def observe(self, t_s: float, field) -> None:
-        """A valid field sample that is not a control instant (keeps the difference short)."""
-        self._previous = (t_s, np.array(field, dtype=float))
-
-    def command(self, t_s: float, omega, field) -> tuple[np.ndarray, np.ndarray, bool]:
-        """(saturated dipole (3,) A m^2, saturated axes (3,), derivative available) for a valid state."""
-        d = self.design
-        omega = np.asarray(omega, dtype=float)
-        b = np.asarray(field, dtype=float)
-        ok = True
-        if d.law == 'rate_feedback':
-            raw = laws.rate_feedback(omega, b, d.gain_nms)
-        else:
-            previous = self._previous
-            if previous is None or t_s <= previous[0]:
-                raw, ok = np.zeros(3), False
-            else:
-                rate = (b - previous[1]) / (t_s - previous[0])
-                raw = (laws.bdot(rate, d.bdot_gain) if d.law == 'bdot'
-                       else laws.modified_bdot(b, rate, d.gain_nms))
-        self._previous = (t_s, b.copy())
-        dipole, saturated = laws.saturate(raw, d.max_dipole_am2, d.saturation)
-        return dipole, saturated, ok
+def sampled_law(d: Design) -> sampled.SampledLaw:
+    """The discrete law of a design (one spacecraft), with its previous-sample memory."""
+    return sampled.SampledLaw(CORE_LAWS[d.law], d.gain_nms,
+                              d.bdot_gain if d.bdot_gain is not None else math.nan,
+                              d.max_dipole_am2, d.saturation)

@@ -10,7 +10,8 @@ and the nodes' parameters from ``params/<node>.yaml`` (the nodes are found in th
   in orbits of the plant's ``orbit_period_s``; null when not reached within the run;
 - ``final_rate_radps``, ``initial_rate_radps``, ``initial_angular_momentum_kgm2ps``;
 - ``energy_Am2s``: E = int_0^t_F sum_i |m_i| dt of the applied (zero-order-held) dipole, null if t_F
-  is not reached; ``energy_total_Am2s`` over the whole run;
+  is not reached, zero in the plant's duty-cycle off windows (``duty_off_s``); ``energy_total_Am2s``
+  over the whole run;
 - ``peak_dipole_sum_Am2``: max sum_i |m_i|;
 - ``final_omega_body_radps`` and, for a pure spin, the axis it ends on;
 - ``parameters``: every parameter the paper leaves unstated as the nodes ran with it (orbit,
@@ -25,6 +26,7 @@ omega and b (Fig. 5), all against orbits.
 
 from __future__ import annotations
 
+import dataclasses
 import math
 from pathlib import Path
 from typing import Any, Mapping
@@ -32,7 +34,7 @@ from typing import Any, Mapping
 import numpy as np
 import yaml
 
-from gnc_core.detumble import metrics
+from gnc_core.detumble import metrics, sampled
 
 STATE_TOPIC = '/attitude/state'
 COMMAND_TOPIC = '/attitude/dipole_command'
@@ -112,6 +114,7 @@ def compute(run_dir, records: Mapping[str, list]) -> dict[str, Any]:
         t_m, m = h['t_m'], h['m']
         if t[-1] > t_m[-1]:
             t_m, m = np.append(t_m, t[-1]), np.vstack([m, m[-1:]])
+        t_m, m = duty_cycled(t_m, m, plant['control_period_ns'], plant['duty_off_ns'])
         end = t[0] + t_f * period if math.isfinite(t_f) else math.nan
         figures['energy_Am2s'] = float(metrics.energy_index(t_m, m, t_end=end)) \
             if math.isfinite(end) else None
@@ -121,11 +124,32 @@ def compute(run_dir, records: Mapping[str, list]) -> dict[str, Any]:
     return figures
 
 
+def duty_cycled(t_m, m, period_ns: int, duty_off_ns: int):
+    """The held-dipole history (t_m (M,) s, m (M, 3)) with the coils' off windows
+    [t_k - duty_off, t_k) of every control instant t_k inserted as zero-dipole samples."""
+    if duty_off_ns <= 0 or t_m.size < 2:
+        return t_m, m
+    stamps = np.round(t_m * NS_PER_S).astype(np.int64).tolist()
+    times, values = [], []
+    for (start, end), dipole in zip(zip(stamps[:-1], stamps[1:]), m[:-1]):
+        k = start // period_ns + 1
+        instants = [start] + list(range(k * period_ns, end, period_ns)) + [end]
+        for a, b in zip(instants[:-1], instants[1:]):
+            for piece_start, _, on in sampled.duty_split(a, b, (a // period_ns + 1) * period_ns,
+                                                         duty_off_ns):
+                times.append(piece_start)
+                values.append(dipole if on else np.zeros(3))
+    times.append(stamps[-1])
+    values.append(m[-1])
+    return np.array(times) / NS_PER_S, np.array(values)
+
+
 def _parameters(plant: dict, ctrl: dict) -> dict[str, Any]:
     d = ctrl['design']
     out = {'plant_' + k: v for k, v in plant['orbit'].as_dict().items()}
     out.update({
-        'controller_orbit_matches_plant': ctrl['orbit'] == plant['orbit'],
+        # the orbit and dipole the controller designs with; the plant may simulate the IGRF instead
+        'controller_orbit_matches_plant': ctrl['orbit'] == dataclasses.replace(plant['orbit'], igrf=None),
         'moments_kgm2': np.linalg.eigvalsh(plant['inertia']).tolist(),
         'inertia_kgm2': plant['inertia'].reshape(-1).tolist(),
         'initial_rate_radps': plant['omega0'].tolist(),
@@ -138,8 +162,10 @@ def _parameters(plant: dict, ctrl: dict) -> dict[str, Any]:
         'gain_scale': d.gain_scale, 'gain_xi': d.gain_xi, 'xi_m_for_gain_rad': d.xi_m_rad,
         'mean_field_T': d.mean_field_t, 'bdot_gain_Am2s_per_T': d.bdot_gain,
         'controller_max_dipole_Am2': d.max_dipole_am2, 'controller_saturation': d.saturation,
-        'field_rate_for_bdot': 'backward difference of the last two field samples'
+        'field_rate_for_bdot': 'backward difference of the control-instant field samples'
                                if d.law != 'rate_feedback' else None,
+        'controller_inputs': ctrl['inputs'], 'sensors': plant['sensors'].as_dict(),
+        'seed': plant['seed'], 'duty_off_s': plant['duty_off_ns'] / NS_PER_S,
     })
     return out
 

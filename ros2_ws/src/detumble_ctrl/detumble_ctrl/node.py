@@ -1,15 +1,21 @@
 """Detumble controller (``ros2 run detumble_ctrl detumble_ctrl``, node ``detumble_ctrl``).
 
-Answers each gnc_msgs/AttitudeState on ``/attitude/state`` that falls on a control instant
-(every state if ``control_period_s`` is 0, else those at t = k * control_period_s; give the
-attitude plant the same value) with a gnc_msgs/DipoleCommand on ``/attitude/dipole_command``
-stamped with that state's stamp: the law of ``law`` (``rate_feedback`` (8)/(14), ``bdot``,
+Answers each state of the plant that falls on a control instant (every state if
+``control_period_s`` is 0, else those at t = k * control_period_s; give the attitude plant the
+same value) with a gnc_msgs/DipoleCommand on ``/attitude/dipole_command`` stamped with that
+state's stamp. The state is, by ``inputs``: ``truth`` (default) the gnc_msgs/AttitudeState on
+``/attitude/state``; ``sensors`` the plant's measurements with the same stamp,
+``/attitude/magnetometer`` (sensor_msgs/MagneticField) and ``/attitude/gyro`` (sensor_msgs/Imu,
+angular_velocity): the rate law then runs from gyro + magnetometer, the B-dot laws from the
+magnetometer alone. The command is the law of ``law`` (``rate_feedback`` (8)/(14), ``bdot``,
 ``bdot_modified`` (15)), saturated per coil (``saturated`` flags set where it clipped). Laws,
-gain (30) and saturation: :mod:`detumble_ctrl.core` over ``gnc_core.detumble.laws``. The gain
+gain (30) and saturation: :mod:`detumble_ctrl.core` over ``gnc_core.detumble.laws``; the law with
+its memory (B-dot from the backward difference of the control-instant field samples) is
+``gnc_core.detumble.sampled.SampledLaw``, the code ``gnc_core.detumble.simulate`` runs. The gain
 used (k_w, k-bar_w, xi_m, |b_mean|, K) is logged at start-up.
 
 Lockstep: it acknowledges tick t once it has received (and, at a control instant, answered) the
-state stamped t; a tick whose state has not arrived yet is parked and acknowledged from the
+state (or both measurements) stamped t; a tick whose state has not arrived yet is parked and acknowledged from the
 state's callback.
 
 Bad input: parameters are validated at start-up (exit 2 naming the parameter: non-positive or
@@ -32,6 +38,8 @@ from gnc_sim import lockstep
 from . import core
 
 STATE_TOPIC = '/attitude/state'
+MAGNETOMETER_TOPIC = '/attitude/magnetometer'
+GYRO_TOPIC = '/attitude/gyro'
 COMMAND_TOPIC = '/attitude/dipole_command'
 
 
@@ -60,8 +68,12 @@ def controller_config(node) -> dict:
     mean_field = lockstep.number('mean_field_t', params.get(
         node, 'mean_field_t', 0.0, '|b_mean| of the standard B-dot gain [T]; 0 = the orbit mean of '
         '|b| for the same xi_m (unstated in the paper)'), minimum=0.0)
+    inputs = params.choice('inputs', params.get(
+        node, 'inputs', 'truth',
+        "What the law is fed: 'truth' (the plant's /attitude/state) or 'sensors' (its "
+        '/attitude/magnetometer and /attitude/gyro measurements of the same stamp)'), core.INPUTS)
     d = core.design(inertia, orbit, law, gain, scale, gain_xi, gain_xi_deg, mean_field, limit, mode)
-    return dict(design=d, inertia=inertia, orbit=orbit, control_period_ns=period_ns)
+    return dict(design=d, inertia=inertia, orbit=orbit, control_period_ns=period_ns, inputs=inputs)
 
 
 class DetumbleController(Node):
@@ -72,16 +84,24 @@ class DetumbleController(Node):
     def __init__(self, **kwargs) -> None:
         super().__init__(self.DEFAULT_NAME, **kwargs)
         from gnc_msgs.msg import AttitudeState, DipoleCommand
+        from sensor_msgs.msg import Imu, MagneticField
         self.config = controller_config(self)
         self.design = self.config['design']
         self.period_ns = self.config['control_period_ns']
-        self.law = core.DetumbleLaw(self.design)
+        self.law = core.sampled_law(self.design)
         self._received_ns: int | None = None     # stamp of the newest state received
+        self.sensor_inputs = self.config['inputs'] == 'sensors'
+        self._parts: dict[int, dict] = {}        # stamp -> the inputs received for it so far
         self.counts = {'bad_state': 0, 'old_state': 0, 'saturated': 0, 'commands': 0}
         self._command = DipoleCommand()
         self._command.header.frame_id = 'body'
         self._command_pub = self.create_publisher(DipoleCommand, COMMAND_TOPIC, lockstep.DATA_QOS)
-        self.create_subscription(AttitudeState, STATE_TOPIC, self._on_state, lockstep.DATA_QOS)
+        if self.sensor_inputs:
+            self.create_subscription(MagneticField, MAGNETOMETER_TOPIC, self._on_magnetometer,
+                                     lockstep.DATA_QOS)
+            self.create_subscription(Imu, GYRO_TOPIC, self._on_gyro, lockstep.DATA_QOS)
+        else:
+            self.create_subscription(AttitudeState, STATE_TOPIC, self._on_state, lockstep.DATA_QOS)
         self.participant = lockstep.LockstepParticipant(self, self._on_tick)
         d = self.design
         extra = (f', |b_mean| = {d.mean_field_t:.6e} T, K = {d.bdot_gain:.6e} A m^2 s/T'
@@ -91,25 +111,49 @@ class DetumbleController(Node):
             f'{d.gain_scale:.6g} x k_omega_bar ({d.nominal_gain_nms:.9e} N m s, eq. (30) with '
             f'xi_m = {math.degrees(d.xi_m_rad):.6f} deg ({d.gain_xi})){extra}; coils '
             f'{d.max_dipole_am2} A m^2 ({d.saturation}); control period '
-            f'{self.period_ns / lockstep.NS_PER_S} s (0 = every state)')
+            f'{self.period_ns / lockstep.NS_PER_S} s (0 = every state); inputs '
+            f'{self.config["inputs"]}')
 
     def _on_tick(self, t_ns: int) -> bool:
         return self._received_ns is not None and self._received_ns >= t_ns
 
     def _on_state(self, msg) -> None:
-        stamp = lockstep.stamp_to_ns(msg.header.stamp)
+        w, b, q = msg.angular_velocity_body_radps, msg.magnetic_field_body_t, msg.q_orbit_to_body
+        self._on_part(msg.header.stamp, 'state', ([w.x, w.y, w.z], [b.x, b.y, b.z],
+                                                  [q.x, q.y, q.z, q.w]))
+
+    def _on_magnetometer(self, msg) -> None:
+        b = msg.magnetic_field
+        self._on_part(msg.header.stamp, 'field', [b.x, b.y, b.z])
+
+    def _on_gyro(self, msg) -> None:
+        w = msg.angular_velocity
+        self._on_part(msg.header.stamp, 'omega', [w.x, w.y, w.z])
+
+    def _on_part(self, header_stamp, kind: str, value) -> None:
+        """One input for a stamp; the sample is used once all of its inputs are here."""
+        stamp = lockstep.stamp_to_ns(header_stamp)
         if self._received_ns is not None and stamp <= self._received_ns:
-            if stamp < self._received_ns:
+            if stamp < self._received_ns and kind != 'omega':   # log each old sample once
                 self._count('old_state', f'state stamped t={lockstep.format_time(stamp)} s is older '
                                          f'than t={lockstep.format_time(self._received_ns)} s, '
                                          'already answered: ignored')
             return                                  # a repeat (transient-local replay)
+        parts = self._parts.setdefault(stamp, {})
+        parts[kind] = value
+        if self.sensor_inputs:
+            if 'field' not in parts or 'omega' not in parts:
+                return
+            omega, field, quaternion = parts['omega'], parts['field'], None
+        else:
+            omega, field, quaternion = parts['state']
+        self._parts = {t: p for t, p in self._parts.items() if t > stamp}
+        self._on_sample(stamp, header_stamp, np.array(omega), np.array(field), quaternion)
+
+    def _on_sample(self, stamp: int, header_stamp, omega, field, quaternion) -> None:
         self._received_ns = stamp
         pending = self.participant.pending_ns
-        w, b, q = msg.angular_velocity_body_radps, msg.magnetic_field_body_t, msg.q_orbit_to_body
-        omega = np.array([w.x, w.y, w.z])
-        field = np.array([b.x, b.y, b.z])
-        problem = core.check_state(omega, field, [q.x, q.y, q.z, q.w])
+        problem = core.check_state(omega, field, quaternion)
         t_s = stamp / lockstep.NS_PER_S
         if plant_core.is_control_instant(stamp, self.period_ns):
             if problem is not None:
@@ -123,10 +167,8 @@ class DetumbleController(Node):
             if pending is not None and pending <= stamp:
                 self.participant.ack(pending)   # first: the ack is on the tick's critical path
                 pending = None
-            self._publish(msg.header.stamp, dipole, saturated)
-        elif problem is None:
-            self.law.observe(t_s, field)
-        else:
+            self._publish(header_stamp, dipole, saturated)
+        elif problem is not None:
             self._count('bad_state', f'state at t={lockstep.format_time(stamp)} s rejected: '
                                      f'{problem} (not a control instant)')
         if pending is not None and pending <= stamp:

@@ -24,6 +24,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from . import field as geomag
+from . import igrf as igrf_field
 from . import quaternion as quat
 from . import rigid_body as rb
 from . import scalar
@@ -65,7 +66,10 @@ class OrbitConfig:
     ``beta_m``: right ascension at t = 0 of the geomagnetic equator's node on the equator;
     ``raan``: the orbit's node; ``arg_lat0``: initial orbit phase from the node (argument of
     latitude); see ``gnc_core.attitude.field``. ``neglect_field_rotation``: the paper's case A*
-    (b_O frozen at its t = 0 value, orbit frame taken as inertial).
+    (b_O frozen at its t = 0 value, orbit frame taken as inertial). ``igrf``: None for the tilted
+    dipole ``model`` (Eq. (5)), or an :class:`gnc_core.attitude.igrf.IgrfModel` whose field
+    replaces it (``beta_m`` then unused: the Earth's orientation is the model's Earth angle;
+    ``model`` still serves the controller's gain design, :meth:`xi_m`).
     """
 
     radius_m: float
@@ -76,6 +80,11 @@ class OrbitConfig:
     arg_lat0_rad: float
     model: geomag.DipoleModel
     neglect_field_rotation: bool = False
+    igrf: igrf_field.IgrfModel | None = None
+
+    def __post_init__(self):
+        if self.igrf is not None and self.neglect_field_rotation:
+            raise ValueError('neglect_field_rotation (case A*) is defined for the dipole field only')
 
     @property
     def orbit_rate(self) -> float:
@@ -87,8 +96,12 @@ class OrbitConfig:
         """Rate (rad/s) of the orbit frame in the kinematics (7): 0 for case A*."""
         return 0.0 if self.neglect_field_rotation else self.orbit_rate
 
-    def field_model(self) -> geomag.CircularOrbitField:
-        """Eq. (5) on this orbit (frozen for case A*: no orbital motion, no Earth rotation)."""
+    def field_model(self) -> geomag.CircularOrbitField | igrf_field.IgrfCircularOrbitField:
+        """Eq. (5) on this orbit (frozen for case A*: no orbital motion, no Earth rotation), or the
+        IGRF tabulated along it."""
+        if self.igrf is not None:
+            return igrf_field.IgrfCircularOrbitField(self.radius_m, self.orbit_rate, self.inclination_rad,
+                                                     self.raan_rad, self.arg_lat0_rad, model=self.igrf)
         model = self.model
         if self.neglect_field_rotation:
             model = geomag.DipoleModel(model.moment, model.tilt, 0.0)
@@ -109,6 +122,7 @@ class OrbitConfig:
             'arg_lat0_rad': self.arg_lat0_rad, 'dipole_moment_Tm3': self.model.moment,
             'dipole_tilt_rad': self.model.tilt, 'earth_rate_radps': self.model.earth_rate,
             'neglect_field_rotation': self.neglect_field_rotation,
+            **({'field_model': 'dipole'} if self.igrf is None else self.igrf.as_dict()),
         }
 
 
@@ -316,11 +330,16 @@ def orbit_field(t, position_eci, velocity_eci, orbit: OrbitConfig):
     Earth-fixed tilted dipole as Eq. (5) (``gnc_core.attitude.field.field_eci``, right ascension
     of its pole beta_m - pi/2 + earth_rate t) in the orbit frame of (r, v)
     (``orbit_frame_from_eci``), and the orbit frame's rate |r x v| / r^2 about -y_O (its
-    rotation about x_O, from out-of-plane forces, is neglected: ~1e-7 rad/s for J2)."""
+    rotation about x_O, from out-of-plane forces, is neglected: ~1e-7 rad/s for J2). With
+    ``orbit.igrf`` the field is the IGRF at those positions instead (``igrf.orbit_frame_field``:
+    one ppigrf call, ~10 ms, per call of this function)."""
     r = np.asarray(position_eci, dtype=float)
     v = np.asarray(velocity_eci, dtype=float)
-    frame = geomag.orbit_frame_from_eci(r, v)
-    b_eci = geomag.field_eci(r, t, orbit.beta_m_rad, orbit.model)
-    b_orbit = np.einsum('...ij,...j->...i', frame, b_eci)
+    if orbit.igrf is not None:       # the IGRF at those positions (one ppigrf call for the stages)
+        b_orbit = igrf_field.orbit_frame_field(orbit.igrf, np.asarray(t, dtype=float), r, v)
+    else:
+        frame = geomag.orbit_frame_from_eci(r, v)
+        b_eci = geomag.field_eci(r, t, orbit.beta_m_rad, orbit.model)
+        b_orbit = np.einsum('...ij,...j->...i', frame, b_eci)
     rate = np.linalg.norm(np.cross(r, v), axis=-1) / np.sum(r * r, axis=-1)
     return b_orbit, rate

@@ -8,7 +8,9 @@ checks it against the composition of :mod:`gnc_core.attitude.quaternion`, ``rigi
 ``field`` and :mod:`gnc_core.detumble.laws` to round-off.
 
 - Field: Eq. (5) expanded (see ``CircularOrbitField``), with the sines and cosines of
-  ``u0 + Omega t`` and ``beta'_0 + omega_e t`` formed by angle addition from per-member constants.
+  ``u0 + Omega t`` and ``beta'_0 + omega_e t`` formed by angle addition from per-member constants;
+  or, when ``orbit_field`` is set (an object with ``field(t)`` and ``field_rate(t)`` returning
+  (N, 3) in the orbit frame, e.g. ``gnc_core.attitude.igrf.IgrfCircularOrbitField``), that field.
 - Dynamics: Euler (3) for principal axes, torque (4), kinematics (6)-(7).
 - Laws: rate feedback (14), standard B-dot, modified B-dot (15); saturation clip or scale.
 """
@@ -22,6 +24,8 @@ import numpy as np
 
 class ClosedLoop:
     """Per-batch constants and the fused right-hand side; all arrays are (N,) unless noted."""
+
+    orbit_field = None  # None: Eq. (5); else b_O(t), db_O/dt(t) from orbit_field.field / .field_rate
 
     def __init__(self, *, moments, orbit_rate, radius_field, inclination, beta0, arg_lat0, tilt, earth_rate,
                  law, gain, bdot_gain, max_dipole, saturation):
@@ -53,6 +57,9 @@ class ClosedLoop:
 
     def field_orbit(self, t):
         """b_O components (3 arrays, T) at time t (s)."""
+        if self.orbit_field is not None:
+            b = self.orbit_field.field(t)
+            return b[..., 0], b[..., 1], b[..., 2]
         cu, su, cb, _, c_term, s_term = self._field_terms(t)
         b0 = self.b0
         return (b0 * (cu * c_term + su * s_term), -b0 * (self.ci_cg + self.si_sg * cb),
@@ -60,6 +67,9 @@ class ClosedLoop:
 
     def field_orbit_rate(self, t):
         """d b_O/dt components (3 arrays, T/s) at time t (s)."""
+        if self.orbit_field is not None:
+            rate = self.orbit_field.field_rate(t)
+            return rate[..., 0], rate[..., 1], rate[..., 2]
         cu, su, cb, sb, c_term, s_term = self._field_terms(t)
         we, rate, b0 = self.earth_rate, self.orbit_rate, self.b0
         c_dot = self.ci_sg * sb * we

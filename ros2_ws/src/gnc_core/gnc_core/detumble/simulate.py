@@ -10,7 +10,12 @@ and is returned in ``DetumbleResult.parameters`` so that a run can be recomputed
 Control is either continuous (``control_period=None``: the law is evaluated at every RK4 stage,
 the paper's idealisation) or a zero-order hold: the dipole is computed from the state at
 ``t = k * control_period`` and held until the next sample; the integration step then divides the
-control period exactly.
+control period exactly. With a zero-order hold the controller can also be the flight-like
+discrete one of :mod:`gnc_core.detumble.sampled` (the same code the ``detumble_ctrl`` node runs):
+``field_rate='sampled'`` (B-dot from the backward difference of the field samples at the control
+instants, zero dipole at the first), ``sensors`` (magnetometer and gyro with noise, bias and coil
+coupling, noise from the named streams of ``seed``) and ``duty_off`` (coils off for that long
+before each sample; the hold interval is split at the switching instant and integrated exactly).
 
 The integration step is ``step_angle / max|w|`` over the batch (at most ``max_step``), i.e. a fixed
 rotation per step: the fast initial tumble is resolved at a fixed angular resolution, the slow
@@ -30,10 +35,11 @@ from dataclasses import dataclass, field as dataclass_field
 import numpy as np
 
 from ..attitude import field as geomag
+from ..attitude import igrf as igrf_field
 from ..attitude import quaternion as quat
 from ..attitude import rigid_body as rb
 from ..attitude.checks import finite_array, positive_array
-from . import laws
+from . import laws, sampled
 from .kernel import ClosedLoop
 from .metrics import REST_RATE
 
@@ -81,6 +87,7 @@ def simulate(
     beta_m=0.0,
     arg_lat0=0.0,
     dipole_model: geomag.DipoleModel = geomag.IGRF2020_DIPOLE,
+    igrf: igrf_field.IgrfModel | None = None,
     neglect_field_rotation: bool = False,
     law: str = 'rate',
     gain=None,
@@ -90,6 +97,10 @@ def simulate(
     max_dipole: float = 2.0,
     saturation: str = 'clip',
     control_period: float | None = None,
+    field_rate: str = 'exact',
+    sensors: sampled.SensorConfig | None = None,
+    seed: int = 0,
+    duty_off: float = 0.0,
     step_angle: float | None = 0.1,
     max_step: float = 5.0,
     step: float = 0.05,
@@ -105,6 +116,10 @@ def simulate(
     Orbit: ``radius`` (m), ``inclination`` (rad), ``period`` (s, default Keplerian), ``raan``,
     ``beta_m`` (right ascension of the geomagnetic equator's node at t = 0), ``arg_lat0`` (initial
     orbit phase from the node), each scalar or (N,); unstated in the paper, defaults 0.
+    ``igrf``: None (the dipole ``dipole_model``, Eq. (5)) or a :class:`gnc_core.attitude.igrf.IgrfModel`:
+    the plant's field is then the IGRF tabulated along each member's circular orbit
+    (``IgrfCircularOrbitField``; ``beta_m`` unused), while the gain (30) and the B-dot mean field
+    are still designed from ``dipole_model`` (as the ``detumble_ctrl`` node does).
     ``neglect_field_rotation``: the paper's case A* (Omega = 0): b_O frozen at its initial value and
     the orbit frame taken as inertial, so b is inertially fixed.
     Law: ``'rate'`` (14), ``'bdot'`` (m = -K db/dt) or ``'modified_bdot'`` (15), with exact db/dt.
@@ -114,6 +129,13 @@ def simulate(
     same xi_m (:func:`gnc_core.attitude.field.mean_field_magnitude`).
     Saturation: ``max_dipole`` per coil (A m^2), ``saturation`` 'clip' (default) or 'scale'.
     ``control_period``: None for continuous control (default), else a zero-order hold period (s).
+    Discrete controller (each needs ``control_period``): ``field_rate`` ``'exact'`` (default: the
+    B-dot laws get the exact db/dt at the sample) or ``'sampled'`` (the backward difference of the
+    samples, :class:`gnc_core.detumble.sampled.SampledLaw`); ``sensors`` (a
+    :class:`~gnc_core.detumble.sampled.SensorConfig`: the law is fed the measured rate and field,
+    one draw per control instant from the named streams of ``seed``; B-dot laws then need
+    ``field_rate='sampled'``); ``duty_off`` (s, 0 <= duty_off < control_period): coils off over
+    [t_k - duty_off, t_k), the magnetometer sample at t_k taken with them off.
     Step: ``step_angle`` rad of rotation per step at the batch's fastest rate, at most ``max_step`` s
     (defaults 0.1 rad, 5 s: halving both moves case B's t_95 and t_F by < 1e-4 orbit); with
     ``step_angle=None`` a fixed ``step`` (s).
@@ -145,6 +167,8 @@ class _Setup:
     stop_when_at_rest: bool
     parameters: dict
     progress: object = None
+    discrete: '_Discrete | None' = None
+    duty_off: float = 0.0
 
     @classmethod
     def build(cls, **kw) -> '_Setup':
@@ -187,6 +211,17 @@ class _Setup:
         control_period = kw['control_period']
         if control_period is not None:
             control_period = float(positive_array('control_period', control_period))
+        if kw['field_rate'] not in ('exact', 'sampled'):
+            raise ValueError(f"field_rate must be 'exact' or 'sampled', got {kw['field_rate']!r}")
+        duty_off = sampled.check_duty(kw['duty_off'], control_period)
+        sensor_config = kw['sensors']
+        discrete_wanted = kw['field_rate'] == 'sampled' or sensor_config is not None or duty_off > 0.0
+        if discrete_wanted and control_period is None:
+            raise ValueError('field_rate sampled, sensors and duty_off need a control_period')
+        if sensor_config is not None and law != 'rate' and kw['field_rate'] != 'sampled':
+            raise ValueError("B-dot laws fed from sensors need field_rate='sampled' (no exact db/dt)")
+        if isinstance(kw['seed'], bool) or not isinstance(kw['seed'], (int, np.integer)) or kw['seed'] < 0:
+            raise ValueError(f'seed must be an integer >= 0, got {kw["seed"]!r}')
         step = float(positive_array('step', kw['step']))
         step_angle = None if kw['step_angle'] is None else float(positive_array('step_angle', kw['step_angle']))
         record = kw['record_interval']
@@ -203,6 +238,8 @@ class _Setup:
             'control_period_s': control_period, 'step_s': step, 'step_angle_rad': step_angle,
             'max_step_s': float(kw['max_step']), 'rest_rate_radps': float(kw['rest_rate']),
             'duration_s': float(kw['duration']), 'moments_kgm2': np.diag(inertia).tolist(),
+            'field_rate': kw['field_rate'], 'duty_off_s': duty_off, 'seed': int(kw['seed']),
+            'sensors': None if sensor_config is None else sensor_config.as_dict(),
         }
         max_dipole = float(positive_array('max_dipole', kw['max_dipole']))
         gain = np.broadcast_to(gain, (n,)).astype(float)
@@ -213,7 +250,20 @@ class _Setup:
             arg_lat0=geometry['arg_lat0'], tilt=model.tilt, earth_rate=field_model.earth_rate,
             law=law, gain=gain, bdot_gain=bdot_gain, max_dipole=max_dipole, saturation=kw['saturation'],
         )
+        if kw['igrf'] is not None:
+            if frozen:
+                raise ValueError('igrf: neglect_field_rotation (case A*) is defined for the dipole only')
+            loop.orbit_field = igrf_field.IgrfCircularOrbitField(
+                radius, dynamics_rate, geometry['inclination'], geometry['raan'], geometry['arg_lat0'],
+                model=kw['igrf'])
+        parameters.update({'field_model': 'dipole'} if kw['igrf'] is None else kw['igrf'].as_dict())
+        discrete = None
+        if discrete_wanted:
+            discrete = _Discrete(sampled.SampledLaw(law, gain, bdot_gain, max_dipole, kw['saturation']),
+                                 None if sensor_config is None else sensor_config.build(int(kw['seed'])),
+                                 duty_off, n)
         return cls(
+            discrete=discrete, duty_off=duty_off,
             state=np.concatenate([omega0, q0], axis=-1), loop=loop, gain=gain, bdot_gain=bdot_gain,
             control_period=control_period, step=step, step_angle=step_angle,
             max_step=float(positive_array('max_step', kw['max_step'])),
@@ -248,27 +298,32 @@ class _Setup:
         while t < self.duration * (1 - 1e-12):
             if self.control_period is None:
                 # continuous control: land exactly on the history's sample times
-                held, horizon = None, min(self.duration, history.next_time if history.active else math.inf)
+                horizon = min(self.duration, history.next_time if history.active else math.inf)
+                segments = [(t, t + self.next_step(t, y, horizon), None)]
             else:
-                held, _ = loop.command(t, y)
+                held = loop.command(t, y)[0] if self.discrete is None else self.discrete.command(t, y, loop)
                 total = np.abs(held[0]) + np.abs(held[1]) + np.abs(held[2])
                 np.maximum(peak, total, out=peak)
                 horizon = min(t + self.control_period, self.duration)
+                off = (np.zeros(n),) * 3
+                segments = [(a, b, held if on else off) for a, b, on in
+                            sampled.duty_split(t, horizon, t + self.control_period, self.duty_off)]
+            for t_start, t_end, held in segments:
+                def rhs(time, state, held=held):
+                    return loop.derivative(time, state, held, peak)
 
-            def rhs(time, state):
-                return loop.derivative(time, state, held, peak)
-
-            t_end = horizon if held is not None else t + self.next_step(t, y, horizon)
-            substeps = 1 if held is None else max(1, math.ceil((t_end - t) / self.next_step(t, y, t_end) - 1e-9))
-            h = (t_end - t) / substeps
-            for index in range(substeps):
-                t0 = t + index * h
-                y_new = rb.rk4_step(rhs, t0, y, h)
-                # RK4 shrinks |Q| by ~(|w| h / 2)^6 / 144 per step; rescale so T_BO stays orthogonal.
-                y_new[3:7] /= np.sqrt(y_new[3] ** 2 + y_new[4] ** 2 + y_new[5] ** 2 + y_new[6] ** 2)
-                tracker.update(t0, y, t0 + h, y_new)
-                y = y_new
-            t, steps = t_end, steps + substeps
+                substeps = 1 if held is None else max(
+                    1, math.ceil((t_end - t_start) / self.next_step(t_start, y, t_end) - 1e-9))
+                h = (t_end - t_start) / substeps
+                for index in range(substeps):
+                    t0 = t_start + index * h
+                    y_new = rb.rk4_step(rhs, t0, y, h)
+                    # RK4 shrinks |Q| by ~(|w| h / 2)^6 / 144 per step; rescale so T_BO stays orthogonal.
+                    y_new[3:7] /= np.sqrt(y_new[3] ** 2 + y_new[4] ** 2 + y_new[5] ** 2 + y_new[6] ** 2)
+                    tracker.update(t0, y, t0 + h, y_new)
+                    y = y_new
+                steps += substeps
+            t = t_end
             history.maybe_record(t, y, loop)
             if self.progress is not None:
                 self.progress(t, self.duration, int(np.count_nonzero(np.isfinite(tracker.times[1]))))
@@ -283,6 +338,27 @@ class _Setup:
             final_quaternion=q_final, gain=self.gain, bdot_gain=self.bdot_gain,
             parameters={**self.parameters, 'end_time_s': t}, n_steps=steps, history=history.arrays(),
         )
+
+
+class _Discrete:
+    """The discrete controller of a zero-order-hold run: sensors (optional), then
+    :class:`gnc_core.detumble.sampled.SampledLaw` (internal)."""
+
+    def __init__(self, law: sampled.SampledLaw, sensor_pair, duty_off: float, n: int) -> None:
+        self.law, self.sensors, self.duty_off = law, sensor_pair, duty_off
+        self.applied = np.zeros((n, 3))   # dipole the coils drive just before the next sample
+
+    def command(self, t, y, loop):
+        """Held dipole (3 arrays, A m^2) for [t, t + T) from the (measured) state at t."""
+        field = np.stack(loop.field_body(t, y), axis=-1)
+        omega = y[:3].T
+        if self.sensors is not None:
+            magnetometer, gyro = self.sensors
+            field = magnetometer.measure(field, None if self.duty_off > 0.0 else self.applied)
+            omega = gyro.measure(omega)
+        dipole, _, _ = self.law.command(t, omega, field)
+        self.applied = dipole
+        return dipole[:, 0], dipole[:, 1], dipole[:, 2]
 
 
 def _gain_xi(choice, geometry, model):
@@ -316,7 +392,8 @@ class _Crossings:
 
 
 class _History:
-    """Samples of t, w, Q, b_B and the law's dipole at the sample (for plots and metrics)."""
+    """Samples of t, w, Q, b_B and the law's dipole at the sample (for plots and metrics; the
+    continuous law's exact-derivative, truth-fed dipole, also in discrete-controller runs)."""
 
     def __init__(self, interval):
         self.interval = interval
