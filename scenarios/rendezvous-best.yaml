@@ -7,10 +7,15 @@
 # - decision_lead_s 1.0: each decision at the tick before its burn, which then starts exactly at
 #   t_i - 15 s (the plant splits its integration there) instead of up to a tick late;
 # - midcourse_corrections 2: the last horizon's free-final-time problem (31) re-solved from the
-#   feedback at 1/3 and 2/3 of it, each a small correction burn.
+#   feedback at 1/3 and 2/3 of it, each a small correction burn;
+# - weights.final.H = 1000 I instead of the paper's 10 I: the terminal soft constraint dominates the
+#   last horizon's tracking term (Q = 0.01 I) still more, so the servicer stops paying to follow the
+#   two-body reference X_d (which the J2 flight cannot follow for free) on its way to the target.
+#   Over seeds 1-10: median miss 36 m and median Delta v overhead 62 m/s, against 49 m and 125 m/s with
+#   H = 10 I (docs/rendezvous-results.md).
 scenario:
   description: 'NMPC rendezvous, beyond the paper: first-order model, short GA + polish, exact burn times, 2 mid-course
-    re-solves'
+    re-solves, terminal weight H = 1000'
   nodes:
     sim_clock: {package: gnc_sim, executable: sim_clock}
     orbit_plant: {package: orbit_plant, executable: orbit_plant}
@@ -62,7 +67,7 @@ guidance:
       final:
         Q: [0.01, 0.01, 0.01, 0.01, 0.01, 0.01]
         R: [0.1, 0.1, 0.1]
-        H: [10.0, 10.0, 10.0, 10.0, 10.0, 10.0]
+        H: [1000.0, 1000.0, 1000.0, 1000.0, 1000.0, 1000.0]
     reference: {source: paper_example, transfer_time_s: 9000.0, n_impulses: 5, floor_altitude_m: 150000.0}
     state_timeout_s: 20.0
     decision_lead_s: 1.0

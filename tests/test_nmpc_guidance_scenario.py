@@ -55,12 +55,14 @@ def test_seed_study_reports_median_and_worst(tmp_path, ros_env):
     and the study says so (exit 1); the full scenario's study is in the report."""
     path = short_scenario(tmp_path)
     proc = subprocess.run([sys.executable, '-m', 'nmpc_guidance.seeds', str(path), '--seeds', '1', '--first-seed', '4',
-                           '--out', str(tmp_path / 'study'), '--in-process'],
+                           '--out', str(tmp_path / 'study'), '--in-process', '--set', 'guidance.process_model=first_order'],
                           env=ros_env, capture_output=True, text=True, timeout=150)
     summary = json.loads((tmp_path / 'study' / 'seeds.json').read_text())
     assert proc.returncode == 1 and summary['failed_seeds'] == [4] and summary['seeds'] == [4]
+    assert summary['overrides'] == ['guidance.process_model=first_order']
     results = json.loads((tmp_path / 'study' / 'seed-4' / 'results.json').read_text())
     assert results['status'] == 'ok' and results['seed'] == 4
+    assert results['figures']['process_model'] == 'first_order'     # the override reached the node (scenario: paper)
 
 
 def test_seed_summary_statistics(tmp_path, monkeypatch):
