@@ -3,7 +3,8 @@
     ./gnc bench [--quick]
 
 ``--quick`` runs fewer repetitions (a smoke test of the benchmarks themselves). Figures and what
-they mean: docs/clock-protocol.md (lockstep), docs/detumbling-results.md (detumbling Monte Carlo).
+they mean: docs/clock-protocol.md (lockstep), docs/detumbling-results.md (detumbling Monte Carlo,
+case B through the graph), the README (GA solve time per horizon, the rendezvous through the graph).
 """
 
 from __future__ import annotations
@@ -14,8 +15,11 @@ from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 
+import detumble_graph  # noqa: E402  (bench/detumble_graph.py)
 import detumble_mc  # noqa: E402  (bench/detumble_mc.py)
+import ga_solve  # noqa: E402  (bench/ga_solve.py)
 import lockstep  # noqa: E402  (bench/lockstep.py, next to this file)
+import rendezvous  # noqa: E402  (bench/rendezvous.py)
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -33,6 +37,17 @@ def main(argv: list[str] | None = None) -> int:
         detumble_mc.run(cases=100, orbits=0.25)
     else:
         detumble_mc.run(cases=1000, orbits=10.0)
+    print('== detumbling case B through the graph, 0.2 s control, multi-process and in-process '
+          '(bench/detumble_graph.py)', flush=True)
+    if args.quick:
+        detumble_graph.run(orbits=0.1, repeats=1)
+    else:
+        detumble_graph.run(repeats=3)
+    print('== GA solve time per horizon of the rendezvous example, paper settings (bench/ga_solve.py)', flush=True)
+    ga_solve.run(seeds=(1, 2) if args.quick else (1, 2, 3, 4, 5))
+    print('== the rendezvous scenario through the graph, multi-process and in-process (bench/rendezvous.py)',
+          flush=True)
+    rendezvous.run(repeats=1 if args.quick else 3)
     return 0
 
 

@@ -307,11 +307,34 @@ class GuidancePlan:
         return nmpc.FinalHorizonProblem(cfg.model, servicer_rv, t0, horizon, dv_ref, self.reference.state,
                                         target_rv, cfg.final_weights, horizon_bounds=bounds, **common)
 
+    def solver_settings(self, k: int, kind: str, index: int) -> tuple[ga.GASettings, str]:
+        """(GA settings, name of the GA's random stream) of the solve of impulse k of this kind, the
+        ``index``-th decision (0-based; it names a mid-course re-solve's stream)."""
+        settings = self.config.horizon_ga if kind == KIND_TRACKING else self.config.final_ga
+        return settings, (f'horizon-{k}' if kind != KIND_MIDCOURSE else f'midcourse-{index}')
+
+    def reference_problems(self):
+        """The problems ``decide`` solves (impulses 1..N-1, then the mid-course re-solves), built as it builds
+        them but each at its planned time on the reference (t_k - burn/2; a mid-course one at its fraction
+        of the reference's last horizon) from the reference's own states there (servicer X_d, target
+        two-body), without ROS or a plant: a list of (k, kind, problem, GA settings, GA stream). For
+        benchmarks and studies of the solver; the plan itself is not advanced."""
+        out = []
+        for k, kind, fraction in self.steps:
+            if kind == KIND_MATCH:
+                continue
+            t0 = self.planned_burn_start(k)
+            if kind == KIND_MIDCOURSE:
+                t0 += fraction * (self.t_final - t0)
+            problem = self.problem(k, t0, self.reference.state(t0), self.reference.target_state(t0),
+                                   midcourse=kind == KIND_MIDCOURSE)
+            out.append((k, kind, problem) + self.solver_settings(k, kind, len(out)))
+        return out
+
     def _solve(self, k, kind, t0, servicer_rv, target_rv):
         cfg = self.config
         problem = self.problem(k, t0, servicer_rv, target_rv, midcourse=kind == KIND_MIDCOURSE)
-        settings = cfg.horizon_ga if kind == KIND_TRACKING else cfg.final_ga
-        stream = f'horizon-{k}' if kind != KIND_MIDCOURSE else f'midcourse-{len(self.decisions)}'
+        settings, stream = self.solver_settings(k, kind, len(self.decisions))
         solution = problem.solve(settings, rng=ga.make_rng(cfg.seed, stream), polish=cfg.polish)
         if not solution.feasible:
             return self._reference_decision(

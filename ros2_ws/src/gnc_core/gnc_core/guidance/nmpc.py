@@ -44,8 +44,10 @@ Beyond the paper (optional): ``solve(..., polish=True)`` refines the GA's best b
 on the cost's residuals (the cost is a sum of squares). The paper's GA finds the basin but creeps
 along curved valleys - in the last horizon the intercepts form a curve in (d_dv, T_N) - so the
 polish reaches a lower cost; with it a much shorter GA suffices (``FAST_HORIZON``, ``FAST_FINAL``).
-Measured on the servicer's orbit (first-order model, CPU time on this machine): last horizon,
-paper's Z = 100 / D = 200: 1.2-1.6 s, cost 1.18-1.20; ``FAST_FINAL`` + polish: 0.3-0.4 s, cost 0.35.
+Measured with ``bench/ga_solve.py`` on the rendezvous example's last horizon (CPU time on this 2-core
+machine under a load average of 4-5, medians of 5 seeds): the paper's Z = 100 / D = 200 takes 0.61 s
+with the first-order model (cost 4.95) and 0.36 s with the paper's (1.24 s and 1.01 s before the
+predictions were vectorised further); ``FAST_FINAL`` + polish 0.14 s and 0.08 s (cost 1.25 and 2.08).
 """
 
 from __future__ import annotations

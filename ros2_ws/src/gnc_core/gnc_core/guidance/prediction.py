@@ -37,6 +37,7 @@ from __future__ import annotations
 
 import dataclasses
 import math
+from typing import NamedTuple
 
 import numpy as np
 
@@ -49,6 +50,17 @@ _MAP_OF_MODEL = {'paper': 'long_periodic', 'first_order': 'first_order'}
 _INVERSE_TOL = 1e-7  # on the last change; the iteration contracts by ~J2 ~ 1e-3, so the error left is ~1e-10
 _INVERSE_MAX_ITER = 20
 _MAX_ECCENTRICITY = 0.95  # candidates beyond this (or unbound) are reported invalid, not propagated
+
+
+class BurnMidpoint(NamedTuple):
+    """The unthrusted state at a burn's midpoint (``ProcessModel.burn_midpoint``): mean equinoctial
+    elements x_mean (6,), osculating ECI state rv (6,) [m, m/s], point-mass gravity gradient there
+    (3, 3) [1/s^2], and the model's periodic offset delta(x_mean) (6,) (the inverse map's start)."""
+
+    x_mean: np.ndarray
+    rv: np.ndarray
+    gradient: np.ndarray
+    delta: np.ndarray
 
 
 @dataclasses.dataclass(frozen=True)
@@ -116,8 +128,8 @@ class ProcessModel:
         candidate's horizon length after t0 (> burn_duration). fractions (K,): increasing, in (0, 1];
         the output times are dt = burn_duration + fractions * (horizon - burn_duration) after t0.
         Returns (dt (Z, K), states (Z, K, 6), valid (Z,)); candidates whose post-burn orbit is unbound
-        or has e >= 0.95 are invalid and their states are NaN. midpoint: ``burn_midpoint(rv0)``, if
-        already computed (mean models only).
+        or has e >= 0.95 are invalid and their states are NaN. midpoint: the BurnMidpoint
+        ``burn_midpoint(rv0)``, if already computed (mean models only).
         """
         rv0 = as_vectors(rv0, 'rv0', 6)
         if rv0.shape != (6,):
@@ -140,40 +152,44 @@ class ProcessModel:
             states, valid = self._predict_mean(rv0, dv_eci, dt, midpoint)
         return dt, states, valid
 
-    def burn_midpoint(self, rv0):
-        """(mean elements, osculating Cartesian state) (6,), (6,) at the burn midpoint t0 + burn/2, no thrust.
+    def burn_midpoint(self, rv0) -> BurnMidpoint:
+        """The coast's state at the burn midpoint t0 + burn/2 (no thrust) and what the impulse there needs.
 
         Depends only on the feedback rv0, so a horizon problem computes it once for all candidates.
         """
         x_mid = j2_mean.propagate_mean(self.to_mean(rv0), 0.5 * self.burn_duration, self.constants)
-        return x_mid, self.to_cartesian(x_mid)
+        rv_mid = self.to_cartesian(x_mid)
+        return BurnMidpoint(x_mid, rv_mid, _gravity_gradient(rv_mid[:3], self.constants.mu),
+                            periodic.periodic_delta(x_mid, self.constants, self.map_model))
 
     def _predict_mean(self, rv0, dv_eci, dt, midpoint=None):
         half_burn = 0.5 * self.burn_duration
-        x_mid, rv_mid = self.burn_midpoint(rv0) if midpoint is None else midpoint
-        gradient = _gravity_gradient(rv_mid[:3], self.constants.mu)
-        dv_eq = dv_eci + self.burn_duration ** 2 / 24.0 * np.einsum('zi,ij->zj', dv_eci, gradient)
-        rv_after = np.concatenate([np.broadcast_to(rv_mid[:3], dv_eci.shape), rv_mid[3:] + dv_eq], axis=-1)
+        mid = self.burn_midpoint(rv0) if midpoint is None else midpoint
+        dv_eq = dv_eci + self.burn_duration ** 2 / 24.0 * np.einsum('zi,ij->zj', dv_eci, mid.gradient)
+        rv_after = np.concatenate([np.broadcast_to(mid.rv[:3], dv_eci.shape), mid.rv[3:] + dv_eq], axis=-1)
         valid = _bound_and_elliptic(rv_after, self.constants.mu)
-        safe = np.where(valid[:, None], rv_after, rv_mid)   # invalid candidates: computed on a dummy
-        x_after = self._to_mean_near(safe, x_mid)
-        states = self.to_cartesian(j2_mean.propagate_mean(x_after[:, None, :], dt - half_burn, self.constants))
+        safe = np.where(valid[:, None], rv_after, mid.rv)   # invalid candidates: computed on a dummy
+        x_after = self._to_mean_near(safe, mid.delta)
+        x_after = x_after[:, None, :]        # each candidate's a, e, i hold along its mean propagation
+        x_nodes = j2_mean._propagate_mean(x_after, dt - half_burn, self.constants)
+        states = periodic._mean_to_cartesian(x_nodes, self.constants, self.map_model, base=x_after)
         states[~valid] = np.nan
         return states, valid
 
-    def _to_mean_near(self, rv, x_near):
+    def _to_mean_near(self, rv, delta_near):
         """Inverse map of rv (Z, 6) by the fixed point x <- x_osc - delta(x), started from the periodic
-        offset at the nearby mean state x_near (the pre-impulse one): 2-3 iterations instead of 4-6.
+        offset delta_near (6,) at a nearby mean state (the pre-impulse one): 2-3 iterations instead of 4-6.
 
         Stops when the last iteration moved a by < 1e-7 relative and the other elements by < 1e-7: the
         map contracts by O(J2) ~ 1e-3 per iteration, so the error left is ~1e-10 (< 1 mm in a); for
         impulses up to ~1 km/s that is 2 iterations.
         """
         x_osc = el.cartesian_to_equinoctial(rv, self.constants.mu)
-        delta = periodic.periodic_delta(x_near, self.constants, self.map_model)
-        x = x_osc - delta
+        x = x_osc - delta_near
+        # The iterates stay within ~J2 of x_osc (e < 0.95 here), so valid elements: no checks in the loop
+        # (an iterate gone bad would give NaN, hence no convergence and the RuntimeError below).
         for _ in range(_INVERSE_MAX_ITER):
-            new = x_osc - periodic.periodic_delta(x, self.constants, self.map_model)
+            new = x_osc - periodic._periodic_delta(x, self.constants, self.map_model)
             change = np.abs(new - x)
             change[..., 5] = np.abs(el.wrap_to_pi(new[..., 5] - x[..., 5]))
             change[..., 0] /= x_osc[..., 0]
@@ -221,10 +237,10 @@ def _gravity_gradient(r, mu):
 def _bound_and_elliptic(rv, mu):
     """(Z,) True where rv is on an elliptic orbit with e < _MAX_ECCENTRICITY."""
     r, v = rv[..., :3], rv[..., 3:]
-    rn = np.linalg.norm(r, axis=-1)
-    energy = 0.5 * np.sum(v * v, axis=-1) - mu / rn
-    ecc = np.linalg.norm(np.cross(v, np.cross(r, v)) / mu - r / rn[..., None], axis=-1)
-    return (energy < 0) & (ecc < _MAX_ECCENTRICITY) & np.all(np.isfinite(rv), axis=-1)
+    r_sq, v_sq, r_dot_v = np.sum(r * r, axis=-1), np.sum(v * v, axis=-1), np.sum(r * v, axis=-1)
+    energy = 0.5 * v_sq - mu / np.sqrt(r_sq)
+    ecc_sq = 1.0 + 2.0 * energy * (r_sq * v_sq - r_dot_v * r_dot_v) / (mu * mu)   # e^2 = 1 + 2 E |r x v|^2 / mu^2
+    return (energy < 0) & (ecc_sq < _MAX_ECCENTRICITY ** 2) & np.all(np.isfinite(rv), axis=-1)
 
 
 def _rk4_step(rv, h, constants, acceleration=None):

@@ -19,6 +19,7 @@ Orbit numbering follows the paper: orbit 1 is the parking orbit, orbit i + 1 is 
 from __future__ import annotations
 
 import dataclasses
+import functools
 
 import numpy as np
 
@@ -172,9 +173,17 @@ class SmoothReference:
         if np.any(t < 0):
             raise ValueError('t must be >= 0 [s] (the reference starts at t = 0)')
         starts = np.concatenate([[0.0], self.impulse_times])
-        segment_states = np.concatenate([self.servicer_rv0[None], self.states_after])
         index = np.searchsorted(starts, t, side='right') - 1
-        return kepler_propagate(segment_states[index], t - starts[index], self.mu)
+        # kepler_propagate from each segment's start, with the segments' elements converted once
+        # (the same numbers: the GA asks for thousands of states per generation).
+        x = np.take(self._segment_elements, index, axis=0)     # a copy, also for a scalar t
+        x[..., 5] = x[..., 5] + np.sqrt(self.mu / x[..., 0] ** 3) * (t - starts[index])
+        return el.equinoctial_to_cartesian(x, self.mu)
+
+    @functools.cached_property
+    def _segment_elements(self):
+        """Equinoctial elements (N+1, 6) of orbits 1..N+1 at their starts (t = 0, then each impulse)."""
+        return el.cartesian_to_equinoctial(self.orbit_states(), self.mu)
 
     def target_state(self, t):
         """The target's two-body ECI state(s) (..., 6) at times t [s]."""

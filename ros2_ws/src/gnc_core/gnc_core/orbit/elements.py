@@ -22,18 +22,25 @@ from ._checks import as_finite, as_vectors, require
 
 TWO_PI = 2.0 * np.pi
 _KEPLER_TOL = 1e-14
+_KEPLER_ERROR = 1e-15   # [rad] bound on the error Newton's last step leaves (equinoctial solver)
 _KEPLER_MAX_ITER = 60
 
 
 def wrap_to_pi(angle):
     """Angle(s) wrapped to (-pi, pi] [rad]."""
-    wrapped = np.mod(np.asarray(angle, dtype=float) + np.pi, TWO_PI) - np.pi
+    wrapped = wrap_to_2pi(np.asarray(angle, dtype=float) + np.pi) - np.pi
     return np.where(wrapped == -np.pi, np.pi, wrapped)
 
 
 def wrap_to_2pi(angle):
-    """Angle(s) wrapped to [0, 2 pi) [rad]."""
-    return np.mod(np.asarray(angle, dtype=float), TWO_PI)
+    """Angle(s) wrapped to [0, 2 pi) [rad].
+
+    angle - 2 pi floor(angle / 2 pi): the same numbers as numpy's ``mod`` for angles in [-2 pi, 4 pi)
+    (one correctly rounded addition of 0 or +-2 pi), beyond it within the angle's own round-off; a
+    quarter of ``mod``'s time on arrays.
+    """
+    angle = np.asarray(angle, dtype=float)
+    return angle - TWO_PI * np.floor(angle / TWO_PI)
 
 
 # --- Kepler's equation ---------------------------------------------------------------------------
@@ -92,36 +99,62 @@ def mean_from_true_anomaly(true_anomaly, e):
 def eccentric_longitude(h, k, mean_longitude):
     """Solve the equinoctial Kepler equation lam = F + h cos F - k sin F for F [rad] (vectorised Newton).
 
-    F = E + omega + Omega; defined for e = 0 (then F = lam), which is why the equinoctial
-    conversions use it instead of E.
+    F = E + omega + Omega (modulo 2 pi); defined for e = 0 (then F = lam), which is why the
+    equinoctial conversions use it instead of E.
     """
     h, k = as_finite(h, 'h'), as_finite(k, 'k')
     require(h * h + k * k < 1.0, 'h, k must satisfy h^2 + k^2 < 1 (elliptic orbits only)')
     lam = as_finite(mean_longitude, 'mean_longitude')
     lam, h, k = np.broadcast_arrays(lam, h, k)
-    # F = E + varpi with varpi = omega + Omega; solving for E keeps the robust start of the
-    # classical solver for any 0 <= e < 1, and is continuous through e = 0 (F -> lam).
-    lon_peri = np.arctan2(h, k)
-    big_e = eccentric_from_mean_anomaly(lam - lon_peri, np.hypot(h, k))
-    return big_e + lon_peri
+    return _kepler_longitude(h, k, lam)[0]
 
 
-def _in_plane_equinoctial(a, h, k, big_f):
-    """Position (X1, Y1) [m] in the equinoctial frame (f_hat, g_hat) from the eccentric longitude F."""
-    eta = np.sqrt(1.0 - h * h - k * k)
-    b = 1.0 / (1.0 + eta)
-    cf, sf = np.cos(big_f), np.sin(big_f)
-    x1 = a * ((1.0 - h * h * b) * cf + h * k * b * sf - k)
-    y1 = a * ((1.0 - k * k * b) * sf + h * k * b * cf - h)
-    return x1, y1
+def _kepler_longitude(h, k, lam):
+    """(F, cos F, sin F) solving lam = F + h cos F - k sin F, without input checks (elliptic h, k).
+
+    Newton's iteration in F is the classical one in E = F - varpi (varpi = omega + Omega), from the
+    same start: E0 = M + e sin M, i.e. F0 = lam + k sin lam - h cos lam, or E0 = +-pi where e > 0.8
+    (as ``eccentric_from_mean_anomaly``), so it converges for every 0 <= e < 1. A Newton step d leaves
+    an error of at most e d^2 / (2 (1 - e)) (|f''| <= e, f' >= 1 - e): the iteration stops when that
+    bound is below 1e-15 rad (the float spacing of angles near 2 pi), one iteration earlier than a
+    test on the step itself. cos F and sin F of the result follow from those of the last iterate by
+    the last step (to second order in it: exact to round-off), which saves a sine and a cosine.
+    """
+    e_sq = h * h + k * k
+    big_f = lam + k * np.sin(lam) - h * np.cos(lam)
+    eccentric = e_sq > 0.64
+    if np.any(eccentric):
+        lon_peri = np.arctan2(h, k)
+        m = wrap_to_pi(lam - lon_peri)
+        big_f = np.where(eccentric, lam - m + np.pi * np.sign(m + (m == 0)), big_f)
+    e = np.sqrt(e_sq)
+    remainder = e / (2.0 * (1.0 - e))
+    for _ in range(_KEPLER_MAX_ITER):
+        sin_f, cos_f = np.sin(big_f), np.cos(big_f)
+        step = (big_f + h * cos_f - k * sin_f - lam) / (1.0 - h * sin_f - k * cos_f)
+        big_f = big_f - step
+        if np.all(remainder * step * step < _KEPLER_ERROR):
+            break
+    half_sq = 1.0 - 0.5 * step * step                     # cos(step) to second order
+    return big_f, cos_f * half_sq + step * sin_f, sin_f * half_sq - step * cos_f
+
+
+def _in_plane_equinoctial(a, h, k, cos_f, sin_f):
+    """Position (X1, Y1) [m] in the equinoctial frame (f_hat, g_hat) from cos F, sin F of the eccentric
+    longitude, and the in-plane map's coefficients (1 - h^2 b, 1 - k^2 b, h k b), b = 1 / (1 + eta)."""
+    b = 1.0 / (1.0 + np.sqrt(1.0 - h * h - k * k))
+    c_hh, c_kk, c_hk = 1.0 - h * h * b, 1.0 - k * k * b, h * k * b
+    x1 = a * (c_hh * cos_f + c_hk * sin_f - k)
+    y1 = a * (c_kk * sin_f + c_hk * cos_f - h)
+    return x1, y1, (c_hh, c_kk, c_hk)
 
 
 def true_longitude(x):
     """True longitude L = nu + omega + Omega [rad] in (-pi, pi] of equinoctial elements x (..., 6)."""
     x = as_vectors(x, 'x', 6)
     a, h, k = x[..., 0], x[..., 1], x[..., 2]
-    big_f = eccentric_longitude(h, k, x[..., 5])
-    x1, y1 = _in_plane_equinoctial(a, h, k, big_f)
+    _, cos_f, sin_f = _kepler_longitude(h, k, x[..., 5])
+    x1, y1, _ = _in_plane_equinoctial(a, h, k, cos_f, sin_f)
     return np.arctan2(y1, x1)
 
 
@@ -203,32 +236,41 @@ def equinoctial_frame(p, q):
     longitudes of the elements are measured from it); w_hat is the orbit normal r x v / |r x v|.
     """
     p, q = as_finite(p, 'p'), as_finite(q, 'q')
-    s = 1.0 + p * p + q * q
-    f_hat = np.stack([1.0 - p * p + q * q, 2.0 * p * q, -2.0 * p], axis=-1) / s[..., None]
-    g_hat = np.stack([2.0 * p * q, 1.0 + p * p - q * q, 2.0 * q], axis=-1) / s[..., None]
-    w_hat = np.stack([2.0 * p, -2.0 * q, 1.0 - p * p - q * q], axis=-1) / s[..., None]
-    return f_hat, g_hat, w_hat
+    f_hat, g_hat, w_hat = _frame_components(p, q)
+    return np.stack(f_hat, axis=-1), np.stack(g_hat, axis=-1), np.stack(w_hat, axis=-1)
+
+
+def _frame_components(p, q):
+    """The ECI components of f_hat, g_hat, w_hat (three 3-tuples of arrays) of ``equinoctial_frame``."""
+    pp, qq, pq2 = p * p, q * q, 2.0 * p * q
+    inv = 1.0 / (1.0 + pp + qq)
+    return (((1.0 - pp + qq) * inv, pq2 * inv, -2.0 * p * inv),
+            (pq2 * inv, (1.0 + pp - qq) * inv, 2.0 * q * inv),
+            (2.0 * p * inv, -2.0 * q * inv, (1.0 - pp - qq) * inv))
 
 
 def equinoctial_to_cartesian(x, mu):
     """Equinoctial elements (..., 6) -> Cartesian ECI state [r, v] (..., 6) [m, m/s]."""
     x = check_equinoctial(x)
     _check_mu(mu)
-    a, h, k, p, q, lam = np.moveaxis(x, -1, 0)
-    big_f = eccentric_longitude(h, k, lam)
-    x1, y1 = _in_plane_equinoctial(a, h, k, big_f)
-    eta = np.sqrt(1.0 - h * h - k * k)
-    b = 1.0 / (1.0 + eta)
-    cf, sf = np.cos(big_f), np.sin(big_f)
-    n = np.sqrt(mu / a ** 3)
-    radius = a * (1.0 - k * cf - h * sf)
-    scale = n * a * a / radius
-    vx1 = scale * (h * k * b * cf - (1.0 - h * h * b) * sf)
-    vy1 = scale * ((1.0 - k * k * b) * cf - h * k * b * sf)
-    f_hat, g_hat, _ = equinoctial_frame(p, q)
-    r = x1[..., None] * f_hat + y1[..., None] * g_hat
-    v = vx1[..., None] * f_hat + vy1[..., None] * g_hat
-    return np.concatenate([r, v], axis=-1)
+    return _equinoctial_to_cartesian([x[..., i] for i in range(6)], mu)
+
+
+def _equinoctial_to_cartesian(components, mu):
+    """``equinoctial_to_cartesian`` of the 6 element components (arrays of one shape), without input checks
+    (for the callers that validated them)."""
+    a, h, k, p, q, lam = components
+    _, cos_f, sin_f = _kepler_longitude(h, k, lam)
+    x1, y1, (c_hh, c_kk, c_hk) = _in_plane_equinoctial(a, h, k, cos_f, sin_f)
+    scale = np.sqrt(mu / a) / (1.0 - k * cos_f - h * sin_f)       # n a^2 / r, r = a (1 - k cos F - h sin F)
+    vx1 = scale * (c_hk * cos_f - c_hh * sin_f)
+    vy1 = scale * (c_kk * cos_f - c_hk * sin_f)
+    f_hat, g_hat, _ = _frame_components(p, q)
+    out = np.empty(np.shape(lam) + (6,))
+    for i in range(3):
+        out[..., i] = x1 * f_hat[i] + y1 * g_hat[i]
+        out[..., 3 + i] = vx1 * f_hat[i] + vy1 * g_hat[i]
+    return out
 
 
 def check_cartesian(rv, mu, name='rv'):
@@ -237,33 +279,55 @@ def check_cartesian(rv, mu, name='rv'):
     _check_mu(mu)
     r, v = rv[..., :3], rv[..., 3:]
     rn = np.linalg.norm(r, axis=-1)
-    require(rn > 0, f'{name}: position must be non-zero')
     energy = 0.5 * np.sum(v * v, axis=-1) - mu / rn
-    require(energy < 0, f'{name}: state is not on an elliptic orbit (specific energy >= 0)')
-    require(np.linalg.norm(np.cross(r, v), axis=-1) > 0, f'{name}: r and v are parallel (rectilinear orbit)')
+    _require_orbit(rn, energy, np.linalg.norm(np.cross(r, v), axis=-1), name)
     return rv
+
+
+def _require_orbit(radius, energy, angular_momentum, name):
+    require(radius > 0, f'{name}: position must be non-zero')
+    require(energy < 0, f'{name}: state is not on an elliptic orbit (specific energy >= 0)')
+    require(angular_momentum > 0, f'{name}: r and v are parallel (rectilinear orbit)')
 
 
 def cartesian_to_equinoctial(rv, mu):
     """Cartesian ECI state (..., 6) [m, m/s] -> equinoctial elements [a, h, k, p, q, lam].
 
-    Non-singular for circular and equatorial orbits; refuses retrograde-equatorial states.
+    Non-singular for circular and equatorial orbits; refuses retrograde-equatorial states. The
+    eccentric longitude comes from the in-plane position by inverting the in-plane map of
+    ``_in_plane_equinoctial`` (a 2 x 2 system of determinant eta).
     """
-    rv = check_cartesian(rv, mu)
-    r, v = rv[..., :3], rv[..., 3:]
-    rn = np.linalg.norm(r, axis=-1)
-    a = 1.0 / (2.0 / rn - np.sum(v * v, axis=-1) / mu)
-    ang_mom = np.cross(r, v)
-    w_hat = ang_mom / np.linalg.norm(ang_mom, axis=-1, keepdims=True)
-    require(w_hat[..., 2] > -1.0 + 1e-12, 'rv: retrograde equatorial orbit (i = pi) is singular in equinoctial elements')
-    p = w_hat[..., 0] / (1.0 + w_hat[..., 2])
-    q = -w_hat[..., 1] / (1.0 + w_hat[..., 2])
-    f_hat, g_hat, _ = equinoctial_frame(p, q)
-    ecc_vec = np.cross(v, ang_mom) / mu - r / rn[..., None]
-    k = np.sum(ecc_vec * f_hat, axis=-1)
-    h = np.sum(ecc_vec * g_hat, axis=-1)
-    true_lon = np.arctan2(np.sum(r * g_hat, axis=-1), np.sum(r * f_hat, axis=-1))
-    lam = wrap_to_2pi(mean_longitude_from_true(h, k, true_lon))
+    rv = as_vectors(rv, 'rv', 6)
+    _check_mu(mu)
+    x, y, z, vx, vy, vz = (rv[..., i] for i in range(6))
+    radius = np.sqrt(x * x + y * y + z * z)
+    v_sq = vx * vx + vy * vy + vz * vz
+    hx, hy, hz = y * vz - z * vy, z * vx - x * vz, x * vy - y * vx      # angular momentum r x v
+    h_norm = np.sqrt(hx * hx + hy * hy + hz * hz)
+    with np.errstate(divide='ignore', invalid='ignore'):
+        inv_r = 1.0 / radius
+        _require_orbit(radius, 0.5 * v_sq - mu * inv_r, h_norm, 'rv')
+    w_z = hz / h_norm
+    require(w_z > -1.0 + 1e-12, 'rv: retrograde equatorial orbit (i = pi) is singular in equinoctial elements')
+    a = 1.0 / (2.0 * inv_r - v_sq / mu)
+    node = 1.0 / (h_norm + hz)                                         # 1 / (|h| (1 + w_z))
+    p, q = hx * node, -hy * node
+    f_hat, g_hat, _ = _frame_components(p, q)
+    # Eccentricity vector (v x h) / mu - r / |r|, projected on f_hat and g_hat.
+    ex = (vy * hz - vz * hy) / mu - x * inv_r
+    ey = (vz * hx - vx * hz) / mu - y * inv_r
+    ez = (vx * hy - vy * hx) / mu - z * inv_r
+    k = ex * f_hat[0] + ey * f_hat[1] + ez * f_hat[2]
+    h = ex * g_hat[0] + ey * g_hat[1] + ez * g_hat[2]
+    # (X1 / a + k, Y1 / a + h) = M (cos F, sin F), M = [[1 - h^2 b, h k b], [h k b, 1 - k^2 b]], det M = eta.
+    inv_a = 1.0 / a
+    u = (x * f_hat[0] + y * f_hat[1] + z * f_hat[2]) * inv_a + k
+    w = (x * g_hat[0] + y * g_hat[1] + z * g_hat[2]) * inv_a + h
+    eta = np.sqrt(1.0 - h * h - k * k)
+    b = 1.0 / (1.0 + eta)
+    cos_f = ((1.0 - k * k * b) * u - h * k * b * w) / eta
+    sin_f = ((1.0 - h * h * b) * w - h * k * b * u) / eta
+    lam = wrap_to_2pi(np.arctan2(sin_f, cos_f) + h * cos_f - k * sin_f)
     return np.stack([a, h, k, p, q, lam], axis=-1)
 
 

@@ -40,18 +40,19 @@ def mean_element_rates(x, constants: EarthConstants = STANDARD):
     """
     x = check_equinoctial(x)
     h, k, p, q = x[..., 1], x[..., 2], x[..., 3], x[..., 4]
-    n, scale, gamma, alpha, beta, eta2, eta3 = _secular_factors(x, constants)
-    tilt = p * alpha - q * beta                    # = cos i - 1
-    apsidal = scale * (3.0 * gamma ** 2 - 1.0 + 2.0 * gamma * tilt)
-    rates = np.stack([
-        np.zeros_like(h),
-        k * apsidal,
-        -h * apsidal,
-        -eta3 * scale * beta * gamma,
-        -eta3 * scale * alpha * gamma,
-        scale * ((1.0 + eta2) * (3.0 * gamma ** 2 - 1.0) + 2.0 * gamma * tilt) + n,
-    ], axis=-1)
-    return rates
+    apsidal, node, lam_rate = _secular_rates(x, constants)
+    return np.stack([np.zeros_like(h), k * apsidal, -h * apsidal, q * node, -p * node, lam_rate], axis=-1)
+
+
+def _secular_rates(x, constants):
+    """omega_dot + Omega_dot, Omega_dot and lam_dot [rad/s] of (11): (h, k) turns at the first, (p, q) at the
+    second (p_dot = q Omega_dot: in (11) -eta3 J beta gamma with beta = 2 q / eta3)."""
+    n, scale, gamma, alpha, beta, eta2, _ = _secular_factors(x, constants)
+    tilt = x[..., 3] * alpha - x[..., 4] * beta    # = cos i - 1
+    zonal = 3.0 * gamma * gamma - 1.0
+    apsidal = scale * (zonal + 2.0 * gamma * tilt)
+    lam_rate = scale * ((1.0 + eta2) * zonal + 2.0 * gamma * tilt) + n
+    return apsidal, -2.0 * scale * gamma, lam_rate
 
 
 def b1_printed_drift(x, constants: EarthConstants = STANDARD):
@@ -79,34 +80,26 @@ def propagate_mean(x0, dt, constants: EarthConstants = STANDARD):
 
     Returns (..., 6) with lam wrapped to [0, 2 pi).
     """
-    x0 = check_equinoctial(x0, 'x0')
-    dt = as_finite(dt, 'dt')
-    rates = mean_element_rates(x0, constants)
+    return _propagate_mean(check_equinoctial(x0, 'x0'), as_finite(dt, 'dt'), constants)
+
+
+def _propagate_mean(x0, dt, constants):
+    """``propagate_mean`` of valid mean elements x0 and finite dt (no input checks)."""
     h, k, p, q, lam = (x0[..., i] for i in range(1, 6))
-    apsidal_rate = _apsidal_rate(x0, constants)
-    node_rate = _node_rate(x0, constants)
+    apsidal_rate, node_rate, lam_rate = _secular_rates(x0, constants)
     turn_hk = apsidal_rate * dt
     turn_pq = node_rate * dt
-    h_t = h * np.cos(turn_hk) + k * np.sin(turn_hk)
-    k_t = k * np.cos(turn_hk) - h * np.sin(turn_hk)
-    p_t = p * np.cos(turn_pq) + q * np.sin(turn_pq)
-    q_t = q * np.cos(turn_pq) - p * np.sin(turn_pq)
-    lam_t = wrap_to_2pi(lam + rates[..., 5] * dt)
-    a_t = np.broadcast_to(x0[..., 0], lam_t.shape)
-    return np.stack([a_t, h_t, k_t, p_t, q_t, lam_t], axis=-1)
-
-
-def _apsidal_rate(x, constants):
-    """omega_dot + Omega_dot [rad/s] of (11) (the rate at which (h, k) turns)."""
-    _, scale, gamma, alpha, beta, _, _ = _secular_factors(x, constants)
-    tilt = x[..., 3] * alpha - x[..., 4] * beta
-    return scale * (3.0 * gamma ** 2 - 1.0 + 2.0 * gamma * tilt)
-
-
-def _node_rate(x, constants):
-    """Omega_dot [rad/s] of (11) (the rate at which (p, q) turns): p_dot = q Omega_dot."""
-    _, scale, gamma, _, _, _, eta3 = _secular_factors(x, constants)
-    return -2.0 * scale * gamma  # -eta3 * scale * beta * gamma / q with beta = 2 q / eta3
+    cos_hk, sin_hk = np.cos(turn_hk), np.sin(turn_hk)
+    cos_pq, sin_pq = np.cos(turn_pq), np.sin(turn_pq)
+    lam_t = wrap_to_2pi(lam + lam_rate * dt)
+    out = np.empty(lam_t.shape + (6,))
+    out[..., 0] = x0[..., 0]
+    out[..., 1] = h * cos_hk + k * sin_hk
+    out[..., 2] = k * cos_hk - h * sin_hk
+    out[..., 3] = p * cos_pq + q * sin_pq
+    out[..., 4] = q * cos_pq - p * sin_pq
+    out[..., 5] = lam_t
+    return out
 
 
 def integrate_mean_euler(x0, duration, step, constants: EarthConstants = STANDARD, drift=None):
