@@ -208,3 +208,19 @@ def test_kepler_propagators_agree_with_dop853(example):
     np.testing.assert_allclose(twobody.kepler_propagate(states, dt, MU)[:, :3], truth[:, :3], atol=1e-2)
     np.testing.assert_allclose(twobody.kepler_propagate_fast(states, dt, MU)[:, :3], truth[:, :3], atol=1e-2)
     np.testing.assert_allclose(twobody.kepler_propagate_fast(states, dt, MU)[:, 3:], truth[:, 3:], atol=1e-5)
+
+
+def test_a_vanishing_impulse_is_zero_and_pinned_midway_so_round_off_cannot_move_it(ref):
+    """The least-Delta-v 9,000 s design has a vanishing third impulse (a 4-impulse transfer): its time is
+    not determined by the problem, so it is pinned at the midpoint of its neighbours and set to 0. The same
+    reference comes out wherever the optimiser left that time (here moved by 7 s either way)."""
+    times, dv = ref.impulse_times, ref.delta_v_tangential
+    assert dv[2] == 0.0 and times[2] == 0.5 * (times[1] + times[3])
+    assert np.all(np.abs(np.delete(dv, 2)) > 1.0)                 # the others are real impulses (> 1 m/s)
+    for shift in (-7.0, 7.0):
+        moved = SmoothReference.from_impulses(ref.servicer_rv0, ref.target_rv0, times + np.eye(5)[2] * shift,
+                                              dv + np.eye(5)[2] * 1e-9, STANDARD)
+        pinned = design.pin_vanishing_impulses(moved, STANDARD)
+        assert np.array_equal(pinned.impulse_times, times) and np.array_equal(pinned.delta_v_tangential, dv)
+    miss, speed = ref.rendezvous_error()
+    assert miss < 1.0 and speed < 1e-3                               # still meets the target (design tolerance)

@@ -15,6 +15,13 @@ condition that the radial speed would be imaginary at r_floor: h^2 / r_f^2 - 2 m
 SLSQP (scipy) with Jacobians from central differences evaluated as one vectorised batch; several
 deterministic starts (a given guess such as Table 1, then seeded quasi-random ones); the cheapest
 start that meets every constraint wins. Same inputs, same output.
+
+Vanishing impulses. The least-Delta-v design can make an impulse vanish (the example's 9,000 s
+design has |Delta v_3| ~ 1e-11 m/s: orbits 3 and 4 are one orbit, a 4-impulse transfer on a
+5-impulse schedule). Its time is then not determined by the problem, and round-off in the optimiser
+moves it by seconds, which moves the NMPC's horizon boundaries. An impulse below
+``VANISHING_DELTA_V`` is therefore set to exactly zero and its time pinned at the midpoint of its
+neighbours' times (``pin_vanishing_impulses``): the flown orbits are the same, the output is stable.
 """
 
 from __future__ import annotations
@@ -37,6 +44,7 @@ V_SCALE = 1e3      # [m/s] per unit of Delta v
 FD_STEP = 1e-6     # central-difference step in optimiser units (1 ms, 1 m, 1 mm/s)
 SPREAD_WEIGHT = 1e-6  # [km/s] weight of the coast-spreading tie-break (see _spread_penalty)
 FLOOR_MARGIN_M = 1.0  # designed perigees keep this margin so the exact floor check passes after round-off
+VANISHING_DELTA_V = 1e-6  # [m/s] an impulse below this is no impulse: removing it moves t_f's rendezvous by < 1 cm
 
 
 class ReferenceDesignError(ReferenceRefused):
@@ -298,12 +306,31 @@ def design_reference(servicer_rv0, target_rv0, *, n_impulses=5, transfer_time=90
         log.append((guess.name, reference.total_delta_v, result.message))
         if best is None or reference.total_delta_v < best.total_delta_v:
             best = reference
+    if best is not None:
+        best = pin_vanishing_impulses(best, constants, floor_altitude)
     if best is None:
         raise ReferenceDesignError(
             f'no smooth {n_impulses}-impulse reference meets the target in {transfer_time:.1f} s with every '
             f'perigee above {floor_altitude / 1e3:.0f} km (tried {len(starts)} starts); the transfer time may '
             f'be too short for the phase to be made up above the floor')
     return (best, log) if return_all else best
+
+
+def pin_vanishing_impulses(reference: SmoothReference, constants: EarthConstants = STANDARD,
+                           floor_altitude=DEFAULT_FLOOR_ALTITUDE_M) -> SmoothReference:
+    """The reference with every impulse i < N of |Delta v_i| < VANISHING_DELTA_V set to 0 and moved to the
+    midpoint of its neighbours' times (t_0 = 0); unchanged if there is none. The last impulse is kept."""
+    times = np.array(reference.impulse_times, dtype=float)
+    dv = np.array(reference.delta_v_tangential, dtype=float)
+    vanishing = np.nonzero(np.abs(dv[:-1]) < VANISHING_DELTA_V)[0]
+    if vanishing.size == 0:
+        return reference
+    for k in vanishing:
+        previous = times[k - 1] if k > 0 else 0.0
+        times[k] = 0.5 * (previous + times[k + 1])
+        dv[k] = 0.0
+    return SmoothReference.from_impulses(reference.servicer_rv0, reference.target_rv0, times, dv, constants,
+                                         floor_altitude)
 
 
 def guess_from_reference(reference: SmoothReference, name='previous') -> DesignGuess:
