@@ -176,12 +176,16 @@ def _table2(ts, xs, commands, dvs, kinds, mu, el):
     return rows
 
 
+CIRCULAR_E = 1e-6   # below this eccentricity the argument of perigee is round-off, reported as None
+
+
 def _reference_table(reference):
     """The designed reference's orbits 1..N+1 as Table 2 rows (two-body: a, e exact; omega_paper, T_i, |dv_i|)."""
     summary = reference.summary()
     n = reference.n_impulses
     return [dict(orbit=i + 1, a_m=summary['orbit_a_m'][i], e=summary['orbit_e'][i],
-                 omega_paper_deg=float(np.degrees(_wrap_pi(summary['orbit_omega_paper_rad'][i]))),
+                 omega_paper_deg=(float(np.degrees(_wrap_pi(summary['orbit_omega_paper_rad'][i])))
+                                  if summary['orbit_e'][i] > CIRCULAR_E else None),   # no perigee on a circle
                  T_s=summary['coast_durations_s'][i] if i < n else None,
                  delta_v_mps=abs(summary['delta_v_mps'][i]) if i < n else None) for i in range(n + 1)]
 
