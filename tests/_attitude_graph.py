@@ -8,13 +8,13 @@ the controller).
 
 from __future__ import annotations
 
-import time
 from pathlib import Path
 from typing import Callable
 
 import yaml
 
 from _processes import NodeProcesses, executable
+from _test_node import TestProcessNode
 
 NS = 1_000_000_000
 REPO = Path(__file__).resolve().parent.parent
@@ -44,7 +44,7 @@ class Processes(NodeProcesses):
         return self.spawn(name, args)
 
 
-class GraphTester:
+class GraphTester(TestProcessNode):
     """This process's node: a lockstep participant named ``tester`` with the given callbacks.
 
     ``on_tick(t_ns) -> bool`` as for ``LockstepParticipant``; subscriptions are added by the
@@ -52,35 +52,9 @@ class GraphTester:
     """
 
     def __init__(self, domain_id: int, on_tick: Callable[[int], bool]) -> None:
-        import rclpy
-        from rclpy.context import Context
-        from rclpy.executors import SingleThreadedExecutor
-        from rclpy.node import Node
-
         from gnc_sim import lockstep
-        self.context = Context()
-        rclpy.init(context=self.context, domain_id=domain_id)
-        self.node = Node('tester', context=self.context)
-        self.executor = SingleThreadedExecutor(context=self.context)
-        self.executor.add_node(self.node)
+        super().__init__(domain_id, 'tester')
         self.participant = lockstep.LockstepParticipant(self.node, on_tick)
-
-    def spin_until(self, predicate, timeout_s: float, what: str) -> None:
-        deadline = time.monotonic() + timeout_s
-        while not predicate():
-            if time.monotonic() > deadline:
-                raise AssertionError(f'timed out after {timeout_s} s waiting for {what}')
-            self.executor.spin_once(timeout_sec=0.02)
-
-    def spin_for(self, seconds: float) -> None:
-        deadline = time.monotonic() + seconds
-        while time.monotonic() < deadline:
-            self.executor.spin_once(timeout_sec=0.02)
-
-    def close(self) -> None:
-        self.executor.shutdown(timeout_sec=1.0)
-        self.node.destroy_node()
-        self.context.try_shutdown()
 
 
 def stamp_ns(msg) -> int:

@@ -15,6 +15,7 @@ import pytest
 
 from _processes import executable as node_executable
 from _processes import NodeProcesses
+from _test_node import TestProcessNode
 
 pytestmark = pytest.mark.ros
 
@@ -39,25 +40,17 @@ class Processes(NodeProcesses):
         return self.spawn(name, args)
 
 
-class Probe:
-    """This process's node in the graph: states and statuses in, services out."""
+class Probe(TestProcessNode):
+    """This process's node in the graph (named ``recorder``): states and statuses in, services out."""
 
     def __init__(self, domain_id: int, participant: bool = False) -> None:
-        import rclpy
         from gnc_msgs.msg import AttitudeState, ClockStatus
         from gnc_msgs.srv import StepClock
-        from rclpy.context import Context
-        from rclpy.executors import SingleThreadedExecutor
-        from rclpy.node import Node
         from rosgraph_msgs.msg import Clock
         from std_srvs.srv import Trigger
 
         from gnc_sim import lockstep
-        self.context = Context()
-        rclpy.init(context=self.context, domain_id=domain_id)
-        self.node = Node('recorder', context=self.context)
-        self.executor = SingleThreadedExecutor(context=self.context)
-        self.executor.add_node(self.node)
+        super().__init__(domain_id, 'recorder')
         self.states: dict[int, tuple] = {}
         self.status = None
         self.ticks: list[tuple[int, float]] = []
@@ -91,29 +84,12 @@ class Probe:
     def clock_publishers(self) -> int:
         return self._clock_sub.get_publisher_count()
 
-    def spin_until(self, predicate, timeout_s: float, what: str) -> None:
-        deadline = time.monotonic() + timeout_s
-        while not predicate():
-            if time.monotonic() > deadline:
-                raise AssertionError(f'timed out after {timeout_s} s waiting for {what}')
-            self.executor.spin_once(timeout_sec=0.02)
-
-    def spin_for(self, seconds: float) -> None:
-        deadline = time.monotonic() + seconds
-        while time.monotonic() < deadline:
-            self.executor.spin_once(timeout_sec=0.02)
-
     def call(self, service: str, request=None, timeout_s: float = 10.0):
         client = self.clients[service]
         self.spin_until(client.service_is_ready, timeout_s, f'/clock/{service}')
         future = client.call_async(request if request is not None else client.srv_type.Request())
         self.spin_until(future.done, timeout_s, f'the answer of /clock/{service}')
         return future.result()
-
-    def close(self) -> None:
-        self.executor.shutdown(timeout_sec=1.0)
-        self.node.destroy_node()
-        self.context.try_shutdown()
 
 
 @pytest.fixture
