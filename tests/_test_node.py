@@ -11,6 +11,8 @@ class TestProcessNode:
     Spun only from the test's own thread through ``spin_until``; ``close`` releases everything.
     """
 
+    __test__ = False   # a helper, not a test class (its name starts with "Test")
+
     def __init__(self, domain_id: int, name: str) -> None:
         import rclpy
         from rclpy.context import Context
