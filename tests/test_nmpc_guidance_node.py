@@ -8,14 +8,13 @@ from __future__ import annotations
 
 import json
 import math
-import signal
 import subprocess
 from pathlib import Path
 
 import numpy as np
 import pytest
 
-from _processes import executable
+from _processes import NodeProcesses, executable
 from _test_node import TestProcessNode
 from gnc_core.guidance.reference import design_reference
 from gnc_core.guidance.table1 import example_states
@@ -88,24 +87,10 @@ class FakePlant(TestProcessNode):
 
 
 
-def stop(procs):
-    for proc in procs.values():
-        if proc.poll() is None:
-            proc.send_signal(signal.SIGINT)
-    for proc in procs.values():
-        try:
-            proc.wait(timeout=5)
-        except subprocess.TimeoutExpired:
-            proc.kill()
-            proc.wait()
-
-
 def test_decisions_park_the_tick_bad_states_are_rejected_and_a_missing_state_falls_back(
         tmp_path, ros_env, ros_domain, reference_file):
     reference, path = reference_file
     plant = FakePlant(ros_domain.domain_id, reference)
-    env = dict(ros_env, RCUTILS_LOGGING_BUFFERED_STREAM='0')
-    procs = {}
     try:
         commands = {
             'guidance': [executable('nmpc_guidance', 'nmpc_guidance'), '--ros-args', '-p', 'use_sim_time:=true',
@@ -116,19 +101,17 @@ def test_decisions_park_the_tick_bad_states_are_rejected_and_a_missing_state_fal
                           '-p', 'mode:=lockstep', '-p', f'step_s:={STEP_S}', '-p', f'end_s:={END_S}',
                           '-p', 'ack_timeout_s:=20.0', '-p', 'participants:=[guidance,fake_plant]'],
         }
-        for name, args in commands.items():
-            with open(tmp_path / f'{name}.log', 'w') as log:
-                procs[name] = subprocess.Popen(args, env=env, stdout=log, stderr=subprocess.STDOUT)
-            if name == 'guidance':     # its subscriptions matched before the clock starts
-                plant.spin_until(lambda: all(p.get_subscription_count() > 0 for p in plant.pubs.values()),
-                                 30.0, "guidance's state subscriptions")
-        plant.spin_until(lambda: procs['sim_clock'].poll() is not None, 60.0, 'the clock to finish')
-        plant.spin_until(lambda: len(plant.statuses) >= 2, 5.0, 'two statuses')
-        clock_log = (tmp_path / 'sim_clock.log').read_text()
-        assert procs['sim_clock'].returncode == 0, clock_log
-        assert procs['guidance'].poll() is None, 'guidance keeps running'
+        with NodeProcesses(tmp_path, ros_env) as procs:
+            for name, args in commands.items():
+                procs.spawn(name, args)
+                if name == 'guidance':     # its subscriptions matched before the clock starts
+                    plant.spin_until(lambda: all(p.get_subscription_count() > 0 for p in plant.pubs.values()),
+                                     30.0, "guidance's state subscriptions")
+            plant.spin_until(lambda: procs.code('sim_clock') is not None, 60.0, 'the clock to finish')
+            plant.spin_until(lambda: len(plant.statuses) >= 2, 5.0, 'two statuses')
+            assert procs.code('sim_clock') == 0, procs.log('sim_clock')
+            assert procs.code('guidance') is None, 'guidance keeps running'
     finally:
-        stop(procs)
         plant.close()
     log = (tmp_path / 'guidance.log').read_text()
     # Impulse 1: solved at the first tick at or after t_1 - 15 s = 45 s; the command answers the

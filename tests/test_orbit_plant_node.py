@@ -6,7 +6,6 @@ from __future__ import annotations
 
 import json
 import math
-import signal
 import subprocess
 import sys
 from pathlib import Path
@@ -15,7 +14,7 @@ import numpy as np
 import pytest
 import yaml
 
-from _processes import executable
+from _processes import NodeProcesses, executable
 from _test_node import TestProcessNode
 from gnc_core.guidance.table1 import example_states
 from gnc_core.orbit import cowell
@@ -193,39 +192,28 @@ def fly(tmp_path, env, domain_id, step_s, plan, end_s=300.0, tag='run'):
     log_dir = tmp_path / tag
     log_dir.mkdir()
     commander = Commander(domain_id, plan)
-    procs = {}
+    commands = {
+        'orbit_plant': [executable('orbit_plant', 'orbit_plant'), '--ros-args', '-p', 'use_sim_time:=true',
+                        '-p', 'thrust_limit:=acceleration', '-p', 'max_acceleration_mps2:=5.0'],
+        'sim_clock': [executable('gnc_sim', 'sim_clock'), '--ros-args', '-p', 'use_sim_time:=true',
+                      '-p', 'mode:=lockstep', '-p', f'step_s:={step_s}', '-p', f'end_s:={end_s}',
+                      '-p', 'participants:=[orbit_plant,commander]'],
+    }
     try:
-        env = dict(env, RCUTILS_LOGGING_BUFFERED_STREAM='0')
-        started = False
-        for name, args in {
-            'orbit_plant': [executable('orbit_plant', 'orbit_plant'), '--ros-args', '-p', 'use_sim_time:=true',
-                            '-p', 'thrust_limit:=acceleration', '-p', 'max_acceleration_mps2:=5.0'],
-            'sim_clock': [executable('gnc_sim', 'sim_clock'), '--ros-args', '-p', 'use_sim_time:=true',
-                          '-p', 'mode:=lockstep', '-p', f'step_s:={step_s}', '-p', f'end_s:={end_s}',
-                          '-p', 'participants:=[orbit_plant,commander]'],
-        }.items():
-            with open(log_dir / f'{name}.log', 'w') as log:
-                procs[name] = subprocess.Popen(args, env=env, stdout=log, stderr=subprocess.STDOUT)
-            if not started:   # the plant's command subscriptions matched before the clock starts
-                started = True
-                commander.spin_until(lambda: all(p.get_subscription_count() > 0 for p in commander.pubs.values()),
-                                     30.0, "the plant's command subscriptions")
-        commander.spin_until(lambda: procs['sim_clock'].poll() is not None, 90.0, 'the clock to finish')
-        assert procs['sim_clock'].returncode == 0, (log_dir / 'sim_clock.log').read_text()
-        ticks = round(end_s / step_s) + 1
-        commander.spin_until(lambda: len(commander.states['servicer']) == ticks, 10.0, 'every state')
-        assert procs['orbit_plant'].poll() is None, 'the plant keeps running'
-        return commander.states, log_dir
+        with NodeProcesses(log_dir, env) as procs:
+            for name, args in commands.items():
+                procs.spawn(name, args)
+                if name == 'orbit_plant':   # the plant's command subscriptions matched before the clock starts
+                    commander.spin_until(
+                        lambda: all(p.get_subscription_count() > 0 for p in commander.pubs.values()),
+                        30.0, "the plant's command subscriptions")
+            commander.spin_until(lambda: procs.code('sim_clock') is not None, 90.0, 'the clock to finish')
+            assert procs.code('sim_clock') == 0, procs.log('sim_clock')
+            ticks = round(end_s / step_s) + 1
+            commander.spin_until(lambda: len(commander.states['servicer']) == ticks, 10.0, 'every state')
+            assert procs.code('orbit_plant') is None, 'the plant keeps running'
+            return commander.states, log_dir
     finally:
-        for proc in procs.values():
-            if proc.poll() is None:
-                proc.send_signal(signal.SIGINT)
-        for proc in procs.values():
-            try:
-                proc.wait(timeout=5)
-            except subprocess.TimeoutExpired:
-                proc.kill()
-                proc.wait()
         commander.close()
 
 
