@@ -31,6 +31,7 @@ from typing import Any, Mapping
 import numpy as np
 
 from gnc_core.guidance import table1
+from gnc_core.orbit import elements as el
 from gnc_sim.orchestrator.rundir import node_parameters
 
 NS_PER_S = 1_000_000_000
@@ -80,7 +81,6 @@ def reference_from_params(run_dir: Path):
 
 
 def compute(run_dir, records: Mapping[str, list]) -> dict[str, Any]:
-    from gnc_core.orbit import elements as el
     run_dir = Path(run_dir)
     flat = _flat(node_parameters(run_dir, GUIDANCE_NODE))
     figures: dict[str, Any] = {'process_model': str(flat.get('process_model', 'first_order'))}
@@ -133,7 +133,7 @@ def compute(run_dir, records: Mapping[str, list]) -> dict[str, Any]:
             figures['closest_approach_m'] = float(dist[near].min())
         ref_dist = np.linalg.norm(xs[:, :3] - reference.state(ts)[:, :3], axis=1)
         figures['max_reference_deviation_m'] = float(ref_dist[ts <= t_n].max()) if np.any(ts <= t_n) else None
-        figures['table2'] = _table2(ts, xs, commands, dvs, kinds, mu, el)
+        figures['table2'] = _table2(ts, xs, commands, dvs, kinds, mu)
         figures['table2_reference'] = _reference_table(reference)
         (run_dir / 'table2.md').write_text(table2_markdown(figures['table2'], figures['table2_reference']))
         _plot(run_dir, common, dist, ts, ref_dist, xs, xt, reference, t_n)
@@ -145,7 +145,7 @@ def compute(run_dir, records: Mapping[str, list]) -> dict[str, Any]:
     return figures
 
 
-def _table2(ts, xs, commands, dvs, kinds, mu, el):
+def _table2(ts, xs, commands, dvs, kinds, mu):
     """Per coast flown (Table 2): averaged classical a [m], e, argument of perigee, T_i [s], |dv_i| [m/s].
 
     The coast of orbit i runs from the end of burn i-1 to the start of burn i (the first from t = 0,
@@ -184,15 +184,10 @@ def _reference_table(reference):
     summary = reference.summary()
     n = reference.n_impulses
     return [dict(orbit=i + 1, a_m=summary['orbit_a_m'][i], e=summary['orbit_e'][i],
-                 omega_paper_deg=(float(np.degrees(_wrap_pi(summary['orbit_omega_paper_rad'][i])))
+                 omega_paper_deg=(float(np.degrees(el.wrap_to_pi(summary['orbit_omega_paper_rad'][i])))
                                   if summary['orbit_e'][i] > CIRCULAR_E else None),   # no perigee on a circle
                  T_s=summary['coast_durations_s'][i] if i < n else None,
                  delta_v_mps=abs(summary['delta_v_mps'][i]) if i < n else None) for i in range(n + 1)]
-
-
-def _wrap_pi(angle):
-    """angle [rad] -> (-pi, pi]."""
-    return float(np.angle(np.exp(1j * angle)))
 
 
 def _cell(value, fmt):
@@ -247,10 +242,16 @@ def _pair_with_reference(flown):
     return out
 
 
-def _plot(run_dir, common, dist, ts, ref_dist, xs, xt, reference, t_n):
+def _pyplot():
+    """matplotlib.pyplot on the non-interactive Agg backend (figures are written to files only)."""
     import matplotlib
     matplotlib.use('Agg')
     import matplotlib.pyplot as plt
+    return plt
+
+
+def _plot(run_dir, common, dist, ts, ref_dist, xs, xt, reference, t_n):
+    plt = _pyplot()
     fig, ax = plt.subplots(figsize=(7, 4))
     ax.semilogy(common, np.maximum(dist, 1e-3) / 1e3, label='servicer - target')
     ax.semilogy(ts, np.maximum(ref_dist, 1e-3) / 1e3, label='servicer - reference X_d')
@@ -302,9 +303,7 @@ def _reference_partner(kinds):
 
 def _plot_control(run_dir, commands, dvs, reference, burn_duration):
     """Fig. 8: the commanded acceleration u(t) = dv / burn over each burn, ECI components, beside u_d."""
-    import matplotlib
-    matplotlib.use('Agg')
-    import matplotlib.pyplot as plt
+    plt = _pyplot()
     fig, axes = plt.subplots(3, 1, figsize=(7, 6), sharex=True)
     starts = [_stamp(c, 'burn_start') for c in commands]
     ref_starts = reference.impulse_times - 0.5 * burn_duration
@@ -327,9 +326,7 @@ def _plot_control(run_dir, commands, dvs, reference, burn_duration):
 def _plot_delta_v(run_dir, flown, kinds, reference):
     """Fig. 11: commanded minus reference Delta v per impulse, ECI components (a mid-course burn's
     reference is zero), beside the commanded Delta v itself."""
-    import matplotlib
-    matplotlib.use('Agg')
-    import matplotlib.pyplot as plt
+    plt = _pyplot()
     partner = _reference_partner(kinds)
     matched = np.array([reference[k] if k is not None and k < len(reference) else np.zeros(3) for k in partner])
     fig, axes = plt.subplots(3, 2, figsize=(10, 6), sharex=True)

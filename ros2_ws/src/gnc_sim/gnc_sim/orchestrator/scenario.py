@@ -196,8 +196,9 @@ def apply_overrides(document: Any, overrides: list[str] | tuple[str, ...]) -> di
     if not isinstance(document, dict):
         return document                      # validate() reports it
     result = dict(document)
-    declared = set(result.get(RESERVED_KEY, {}).get('nodes', {}) or {}) if isinstance(
-        result.get(RESERVED_KEY), dict) else set()
+    head = result.get(RESERVED_KEY)
+    nodes = head.get('nodes') if isinstance(head, dict) else None
+    declared = set(nodes) if isinstance(nodes, dict) else set()     # a malformed head: validate() says so
     for text in overrides:
         target, sep, raw = str(text).partition('=')
         node, dot, dotted = target.strip().partition('.')
