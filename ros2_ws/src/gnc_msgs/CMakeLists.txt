@@ -16,6 +16,8 @@ rosidl_generate_interfaces(${PROJECT_NAME}
   "msg/GuidanceStatus.msg"
   "msg/TickAck.msg"
   "msg/ClockStatus.msg"
+  "msg/MissionPhase.msg"
+  "msg/GuidanceTiming.msg"
   "srv/StepClock.srv"
   DEPENDENCIES builtin_interfaces std_msgs geometry_msgs sensor_msgs
 )
