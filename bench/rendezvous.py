@@ -7,7 +7,7 @@ Each repetition is one ``python -m gnc_sim.orchestrator run SCENARIO --out DIR -
 every node in one process), in a temporary folder removed afterwards. From its results.json:
 the run's wall time (start-up and shutdown included), ticks per second while ticking, the
 real-time factor (sim time / wall time), the sum of the GA solve times the guidance node
-reported (``figures.solve_time_s``, horizons 1..N-1) and the final distance (a check that the
+reported (``wall/guidance__timing.csv``, horizons 1..N-1) and the final distance (a check that the
 run did the rendezvous). Prints every repetition and the medians; ``uptime`` before and after
 says how loaded the machine was.
 """
@@ -22,6 +22,8 @@ import subprocess
 import sys
 import tempfile
 from pathlib import Path
+
+from nmpc_guidance import figures as figures_mod
 
 MODES = ('processes', 'in-process')
 RUN_TIMEOUT_S = 1800.0
@@ -44,9 +46,9 @@ def once(scenario: str, mode: str, seed: int | None = None) -> dict:
         if proc.returncode != 0 or results.get('status') != 'ok':
             tail = (proc.stderr.strip().splitlines() or [''])[-1]
             raise RuntimeError(f'{scenario} ({mode}) failed with exit code {proc.returncode}: {tail}')
+        solve = figures_mod.solve_times(out)
     figures = results['figures']
     wall, sim = results['wall_time_s'], results['sim_time_s'] - results['start_s']
-    solve = figures.get('solve_time_s') or []
     return dict(wall_s=wall, ticking_s=results['phases_s']['ticking'], ticks_per_s=results['ticks_per_s'],
                 real_time_factor=sim / wall, solve_sum_s=float(sum(solve)), solve_max_s=max(solve, default=0.0),
                 final_distance_m=figures.get('final_distance_m'), process_model=figures.get('process_model'))

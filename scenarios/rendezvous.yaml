@@ -27,6 +27,7 @@ scenario:
     - /target/orbit_state
     - {topic: /servicer/impulse_command, type: gnc_msgs/msg/ImpulseCommand}
     - {topic: /guidance/status, type: gnc_msgs/msg/GuidanceStatus}
+    - {topic: /guidance/timing, type: gnc_msgs/msg/GuidanceTiming, wall: true}   # wall-clock solve times, under wall/
   figures: nmpc_guidance.figures:compute
   seed: 1
   startup_timeout_s: 40.0

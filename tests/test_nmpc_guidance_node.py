@@ -123,7 +123,7 @@ def test_decisions_park_the_tick_bad_states_are_rejected_and_a_missing_state_fal
     status = plant.statuses[0]
     assert status.horizon == 1 and not status.fallback and status.message == ''
     assert status.process_model == 'first_order' and 1 <= status.generations <= 3
-    assert math.isfinite(status.cost) and status.solve_wall_time_s > 0
+    assert math.isfinite(status.cost) and status.kind == 'tracking' and status.header.frame_id == 'eci'
     # The reference's own states: the correction is small (the reference is a two-body trajectory,
     # the model has J2), well inside the +-100 m/s box.
     dv = np.array([first.delta_v_eci_mps.x, first.delta_v_eci_mps.y, first.delta_v_eci_mps.z])

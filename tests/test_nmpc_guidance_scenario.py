@@ -77,7 +77,10 @@ def test_seed_summary_statistics(tmp_path, monkeypatch):
         run_dir.mkdir(parents=True)
         figures = dict(final_distance_m=100.0 * seed, final_relative_speed_mps=0.01, total_delta_v_mps=800.0 + seed,
                        reference_delta_v_mps=738.0, delta_v_overhead_mps=62.0 + seed, t_final_s=8800.0,
-                       process_model='first_order', solve_time_s=[0.2, 0.9])
+                       process_model='first_order')
+        (run_dir / 'wall').mkdir()
+        (run_dir / 'wall' / 'guidance__timing.csv').write_text(
+            'horizon,kind,wall_time_s\n0,design,3.0\n1,tracking,0.2\n4,final,0.9\n5,match,0.001\n')
         (run_dir / 'results.json').write_text(json.dumps({'status': 'ok', 'figures': figures, 'wall_time_s': 1.0}))
         return Done()
 

@@ -1,5 +1,8 @@
-# Diagnostics of the NMPC guidance node, one per solved horizon.
-# header.stamp: stamp of the state the solve started from.
+# Diagnostics of the NMPC guidance node, one per decision (a horizon solved, the online design of
+# the reference, a hold correction). Deterministic: the same run gives the same messages (the
+# wall-clock cost of each decision is on /guidance/timing, gnc_msgs/GuidanceTiming).
+# header.stamp: stamp of the state the decision started from. header.frame_id: "eci" (the frame of
+# the states the predictions are made in).
 
 std_msgs/Header header
 
@@ -9,14 +12,17 @@ uint32 horizon
 float64 cost
 # Predicted miss distance to the target at the end of the horizon [m].
 float64 predicted_miss_m
-# Wall-clock time spent solving [s].
-float64 solve_wall_time_s
+# What was decided: "design" (the online reference design), "tracking" (29), "final" (31),
+# "midcourse" (a re-solve of (31)), "match" (the velocity-matching impulse), "hold" (a hold
+# correction after arrival), "reference" (a fallback to the reference impulse).
+string kind
 # Generations the genetic algorithm ran.
 uint32 generations
 # Process model used for prediction ("paper", "first_order", "cowell", ...).
 string process_model
 # True when the command published for this horizon is the reference impulse u_d instead of a
-# solve (no state within the timeout, no feasible candidate, a failed solve).
+# solve (no state within the timeout, no feasible candidate, a failed solve); for kind "design":
+# no reference could be designed (the mission fails, message says why).
 bool fallback
 # Why, when fallback is true (the error the node also logged); empty otherwise.
 string message

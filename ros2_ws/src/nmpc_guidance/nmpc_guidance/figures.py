@@ -11,7 +11,8 @@ same reference, a deterministic design):
   sum |dv_i|), ``delta_v_overhead_mps``; the reference's t_f;
 - per horizon (``horizons``): impulse, kind (tracking (29), final (31), midcourse (a re-solve of (31),
   not in the paper), match), burn start, |dv|, cost, predicted miss, solve wall time, generations,
-  fallback; ``solve_time_s`` (list, one per solved horizon before the last impulse);
+  fallback (the wall-clock solve times are not figures, since they differ from run to run: they
+  are on ``/guidance/timing``, recorded apart under ``wall/``; ``solve_times`` reads them);
 - ``table2``: per coast flown (Table 2 of the paper): averaged classical a, e, argument of perigee
   (and the paper's omega = -argp) over the recorded states of the coast, its duration T_i and the
   |dv_i| that ends it; ``table2_reference``: the designed reference's orbits the same way; the file
@@ -25,6 +26,7 @@ Fig. 11, beside the commanded and reference Delta v).
 
 from __future__ import annotations
 
+import csv
 from pathlib import Path
 from typing import Any, Mapping
 
@@ -37,6 +39,18 @@ from gnc_sim.orchestrator.rundir import node_parameters
 NS_PER_S = 1_000_000_000
 GUIDANCE_NODE = 'guidance'
 
+
+
+def solve_times(run_dir: Path) -> list[float]:
+    """Wall-clock seconds of each guidance decision that solved a horizon problem, from the run's
+    ``wall/guidance__timing.csv`` (recorded when the scenario records /guidance/timing with wall: true);
+    empty if it was not recorded."""
+    path = Path(run_dir) / 'wall' / 'guidance__timing.csv'
+    if not path.exists():
+        return []
+    with open(path, newline='') as handle:
+        return [float(row['wall_time_s']) for row in csv.DictReader(handle)
+                if row['kind'] in ('tracking', 'final', 'midcourse')]
 
 
 def _flat(params: dict, prefix: str = '') -> dict:
@@ -100,7 +114,7 @@ def compute(run_dir, records: Mapping[str, list]) -> dict[str, Any]:
     for s in statuses:
         horizons.append(dict(horizon=int(s['horizon']), stamp_s=_stamp(s), cost=float(s['cost']),
                              predicted_miss_m=float(s['predicted_miss_m']),
-                             solve_wall_time_s=float(s['solve_wall_time_s']), generations=int(s['generations']),
+                             generations=int(s['generations']),
                              fallback=_boolean(s.get('fallback', False)), message=str(s.get('message', ''))))
     kinds = _kinds([h['horizon'] for h in horizons], reference.n_impulses)
     for h, c, d, kind in zip(horizons, commands, dvs, kinds):
@@ -108,7 +122,6 @@ def compute(run_dir, records: Mapping[str, list]) -> dict[str, Any]:
         h['delta_v_mps'] = float(np.linalg.norm(d))
         h['kind'] = kind
     figures['horizons'] = horizons
-    figures['solve_time_s'] = [h['solve_wall_time_s'] for h in horizons if h['horizon'] < reference.n_impulses]
     ts, xs = _states(records.get('/servicer/orbit_state', []))
     tt, xt = _states(records.get('/target/orbit_state', []))
     figures['t_final_s'] = None

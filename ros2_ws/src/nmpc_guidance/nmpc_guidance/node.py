@@ -40,14 +40,17 @@ from gnc_core.orbit.constants import CONSTANT_SETS, constants_by_name
 from gnc_sim import lockstep
 from gnc_sim.lockstep import ParameterError
 
-from nmpc_guidance import core
+from nmpc_guidance import core, mission
 
 STATE_TOPIC = '/{}/orbit_state'
 COMMAND_TOPIC = '/{}/impulse_command'
 STATUS_TOPIC = '/guidance/status'
 FRAME = 'eci'
 SUM_MODES = nmpc.SUM_MODES
-REFERENCE_SOURCES = ('paper_example', 'file')
+REFERENCE_SOURCES = ('paper_example', 'file', 'online')
+PHASE_TOPIC = '/mission/phase'
+TIMING_TOPIC = '/guidance/timing'
+EXIT_MISSION_FAILED = 4      # no reference could be designed online: the mission cannot go on
 STATE_HISTORY = 8            # states kept per spacecraft (by stamp)
 TIMEOUT_POLL_S = 0.05        # wall period of the state-timeout check
 
@@ -175,8 +178,9 @@ def guidance_config(node: Node) -> tuple[core.GuidanceConfig, dict]:
         midcourse_fractions=tuple((i + 1) / (midcourse + 1) for i in range(midcourse)))
     reference = dict(
         source=lockstep.string('reference.source', declare(
-            node, 'reference.source', 'paper_example', "'paper_example' (design from the example's start states, "
-            "gnc_core.guidance.table1.example_states) or 'file' (load reference.file)"), REFERENCE_SOURCES),
+            node, 'reference.source', 'paper_example', "'paper_example' (design at start-up from the example's start "
+            "states, gnc_core.guidance.table1.example_states), 'file' (load reference.file) or 'online' (design "
+            "when the mission manager starts the rendezvous phase on /mission/phase, from the states then)"), REFERENCE_SOURCES),
         file=lockstep.string('reference.file', declare(
             node, 'reference.file', '', 'JSON of SmoothReference.summary() to load (reference.source file)')),
         transfer_time_s=number('reference.transfer_time_s', declare(
@@ -189,6 +193,10 @@ def guidance_config(node: Node) -> tuple[core.GuidanceConfig, dict]:
             'altitude over the equatorial radius [m]'), minimum=0.0),
         min_coast_s=number('reference.min_coast_s', declare(
             node, 'reference.min_coast_s', 60.0, 'Least time between impulses (and before the first) [s]'),
+            strictly_above=0.0),
+        max_transfer_time_s=number('reference.max_transfer_time_s', declare(
+            node, 'reference.max_transfer_time_s', 12000.0, "Online design (reference.source online): the "
+            'longest transfer time it may choose; it takes the least-Delta-v transfer no longer than this [s]'),
             strictly_above=0.0),
     )
     if reference['source'] == 'file' and not reference['file']:
@@ -218,16 +226,46 @@ def build_reference(config: core.GuidanceConfig, params: dict) -> SmoothReferenc
         raise ParameterError('reference.n_impulses', str(exc)) from None
 
 
+def mission_settings(node: Node) -> mission.MissionSettings:
+    """Declare and validate the mission parameters (online design timing, hold)."""
+    declare, number = lockstep.declare, lockstep.number
+    delay = number('design_delay_s', declare(
+        node, 'design_delay_s', 1.0, 'Online design: sim time from the start of the rendezvous phase to the '
+        'design tick [s] (at least one clock step, so the phase message has arrived)'), strictly_above=0.0)
+    period = number('hold.period_s', declare(
+        node, 'hold.period_s', 0.0, 'After the velocity-matching impulse: a hold correction at the end of its '
+        'burn and then every period, each aiming at the target one period later [s]; 0: no hold'), minimum=0.0)
+    offset = lockstep.vector3('hold.offset_rtn_m', declare(
+        node, 'hold.offset_rtn_m', [0.0, 0.0, 0.0], "Hold aim point relative to the target, in the target's "
+        'RTN frame (radial, along-track, normal) [m]'))
+    return mission.MissionSettings(design_delay=delay, hold_period=period, hold_offset_rtn=offset)
+
+
+def online_designer(config: core.GuidanceConfig, params: dict):
+    """designer(servicer_rv, target_rv) -> (SmoothReference, summary) for MissionGuidance, from the
+    reference parameters; it raises ReferenceRefused with the designer's reason."""
+    from gnc_core.guidance.online import design_online
+
+    def design(servicer_rv, target_rv):
+        result = design_online(servicer_rv, target_rv, max_transfer_time=params['max_transfer_time_s'],
+                               n_impulses=params['n_impulses'], constants=config.model.constants,
+                               floor_altitude=params['floor_altitude_m'], min_coast=params['min_coast_s'])
+        return result.reference, result.summary()
+    return design
+
+
 class NmpcGuidanceNode(Node):
-    """Algorithm 1 on the sim clock: parks decision ticks until their states arrive, solves, commands."""
+    """Algorithm 1 on the sim clock, inside the mission: parks decision ticks until their states arrive,
+    decides (``nmpc_guidance.mission.MissionGuidance``), commands."""
 
     DEFAULT_NAME = 'guidance'
 
     def __init__(self, **kwargs) -> None:
         super().__init__(self.DEFAULT_NAME, **kwargs)
-        from gnc_msgs.msg import GuidanceStatus, ImpulseCommand, OrbitState
+        from gnc_msgs.msg import GuidanceStatus, GuidanceTiming, ImpulseCommand, MissionPhase, OrbitState
         from rclpy.clock import Clock, ClockType
         self.config, reference_params = guidance_config(self)
+        settings = mission_settings(self)
         self.state_timeout_s = lockstep.number('state_timeout_s', lockstep.declare(
             self, 'state_timeout_s', 5.0, 'Wall time a decision tick waits for its servicer and target states '
             'before falling back to the reference impulse [s]; keep it below the clock\'s ack_timeout_s'),
@@ -239,48 +277,78 @@ class NmpcGuidanceNode(Node):
             if not names[role]:
                 raise ParameterError(f'{role}_name', 'must not be empty')
         self.names = names
-        started = time.perf_counter()
-        self.reference = build_reference(self.config, reference_params)
-        try:
-            self.plan = core.GuidancePlan(self.reference, self.config)
-        except ValueError as exc:
-            raise ParameterError('burn_duration_s', str(exc)) from None
-        summary = self.reference.summary()
-        self.get_logger().info(
-            f'reference ({reference_params["source"]}, {time.perf_counter() - started:.1f} s): '
-            f'{self.reference.n_impulses} impulses at {np.round(self.reference.impulse_times, 1).tolist()} s, '
-            f'|dv| {np.round(np.abs(self.reference.delta_v_tangential), 2).tolist()} m/s, total '
-            f'{summary["total_delta_v_mps"]:.3f} m/s; process model {self.config.model.name}, constants '
-            f'{self.config.model.constants.name}, GA Z/D {self.config.horizon_ga.population}/'
-            f'{self.config.horizon_ga.generations} and {self.config.final_ga.population}/'
-            f'{self.config.final_ga.generations}, polish {self.config.polish}')
+        self.online = reference_params['source'] == 'online'
+        if self.online:
+            self.mission = mission.MissionGuidance(self.config, settings,
+                                                   designer=online_designer(self.config, reference_params))
+            self.get_logger().info(
+                f'reference: designed online when the rendezvous phase begins (+{settings.design_delay:g} s), '
+                f'{reference_params["n_impulses"]} impulses, least Delta v within '
+                f'{reference_params["max_transfer_time_s"]:g} s; ' + self._describe(settings))
+        else:
+            started = time.perf_counter()
+            reference = build_reference(self.config, reference_params)
+            try:
+                self.mission = mission.MissionGuidance(self.config, settings, reference=reference)
+            except ReferenceRefused as exc:
+                raise ParameterError('burn_duration_s', str(exc)) from None
+            self.get_logger().info(
+                f'reference ({reference_params["source"]}, {time.perf_counter() - started:.1f} s): '
+                + self._describe_reference(reference) + '; ' + self._describe(settings))
         self.mu = self.config.model.constants.mu
         self.states: dict[str, dict[int, np.ndarray]] = {r: {} for r in names}
         self.newest_ns: dict[str, int | None] = {r: None for r in names}
         self.rejected: list[str] = []
         self._parked_ns: int | None = None
         self._parked_wall: float | None = None
-        self._checked_start = False
+        self._checked_start = self.online
         self._command = ImpulseCommand()
         self._command.header.frame_id = FRAME
         self._command.spacecraft = names['servicer']
         self._status = GuidanceStatus()
+        self._status.header.frame_id = FRAME
         self._status.process_model = self.config.model.name
+        self._timing = GuidanceTiming()
         self._command_pub = self.create_publisher(ImpulseCommand, COMMAND_TOPIC.format(names['servicer']),
                                                   lockstep.DATA_QOS)
         self._status_pub = self.create_publisher(GuidanceStatus, STATUS_TOPIC, lockstep.DATA_QOS)
+        self._timing_pub = self.create_publisher(GuidanceTiming, TIMING_TOPIC, lockstep.DATA_QOS)
         for role, name in names.items():
             self.create_subscription(OrbitState, STATE_TOPIC.format(name),
                                      lambda msg, r=role: self._on_state(msg, r), lockstep.DATA_QOS)
+        if self.online:
+            self.create_subscription(MissionPhase, PHASE_TOPIC, self._on_phase, lockstep.DATA_QOS)
         self._timer = self.create_timer(TIMEOUT_POLL_S, self._check_timeout,
                                         clock=Clock(clock_type=ClockType.STEADY_TIME))
         self.participant = lockstep.LockstepParticipant(self, self._on_tick)
+
+    @property
+    def plan(self) -> core.GuidancePlan | None:
+        return self.mission.plan
+
+    @property
+    def reference(self) -> SmoothReference | None:
+        return None if self.mission.plan is None else self.mission.plan.reference
+
+    def _describe_reference(self, reference: SmoothReference) -> str:
+        summary = reference.summary()
+        return (f'{reference.n_impulses} impulses at {np.round(reference.impulse_times, 1).tolist()} s, '
+                f'|dv| {np.round(np.abs(reference.delta_v_tangential), 2).tolist()} m/s, total '
+                f'{summary["total_delta_v_mps"]:.3f} m/s')
+
+    def _describe(self, settings: mission.MissionSettings) -> str:
+        c = self.config
+        hold = (f'hold every {settings.hold_period:g} s at {list(settings.hold_offset_rtn)} m RTN'
+                if settings.hold_period > 0 else 'no hold')
+        return (f'process model {c.model.name}, constants {c.model.constants.name}, GA Z/D '
+                f'{c.horizon_ga.population}/{c.horizon_ga.generations} and {c.final_ga.population}/'
+                f'{c.final_ga.generations}, polish {c.polish}; {hold}')
 
     # --- ticks --------------------------------------------------------------------------------------
     def _on_tick(self, t_ns: int) -> bool:
         if self._parked_ns is not None:        # paced/fast mode only: the clock did not wait
             self._timeout(self._parked_ns, 'the next tick came first (the clock is not waiting for guidance)')
-        if not self.plan.due_ns(t_ns):
+        if not self.mission.due_ns(t_ns):
             return True
         self._parked_ns, self._parked_wall = t_ns, time.monotonic()
         return self._try_decide()
@@ -292,8 +360,7 @@ class NmpcGuidanceNode(Node):
         if servicer is None or target is None:
             return False
         self._parked_ns = None
-        decision = self.plan.decide(t_ns / lockstep.NS_PER_S, servicer, target)
-        self._publish(decision, t_ns)
+        self._publish(self.mission.decide(t_ns, servicer, target), t_ns)
         return True
 
     def _check_timeout(self) -> None:
@@ -307,30 +374,63 @@ class NmpcGuidanceNode(Node):
 
     def _timeout(self, t_ns: int, why: str) -> None:
         self._parked_ns = None
-        k = self.plan.next_index
-        reason = f'impulse {k}: {why}; keeping the reference command'
-        decision = self.plan.fallback(t_ns / lockstep.NS_PER_S, reason)
-        self._publish(decision, t_ns)
+        k = self.mission.next_index
+        what = 'keeping the reference command' if self.mission.mode == mission.FLYING else 'no command'
+        self._publish(self.mission.fallback(t_ns, f'impulse {k}: {why}; {what}'), t_ns)
+
+    # --- phases -------------------------------------------------------------------------------------
+    def _on_phase(self, msg) -> None:
+        if msg.phase != msg.RENDEZVOUS:
+            return
+        start_ns = lockstep.stamp_to_ns(msg.header.stamp)
+        due = start_ns + round(self.mission.settings.design_delay * lockstep.NS_PER_S)
+        last = self.participant.last_tick_ns
+        if self.mission.rendezvous_ns is None and last is not None and last >= due:
+            self.get_logger().error(
+                f'the rendezvous phase (from t={lockstep.format_time(start_ns)} s) arrived at '
+                f't={lockstep.format_time(last)} s, after its design tick t={lockstep.format_time(due)} s: the '
+                'design is late and the run is not reproducible; raise design_delay_s')
+        self.mission.start_rendezvous(start_ns)
 
     # --- output -------------------------------------------------------------------------------------
     def _publish(self, decision: core.Decision, t_ns: int) -> None:
-        cmd = self._command
-        lockstep.time_msg(t_ns, cmd.header.stamp)
-        lockstep.time_msg(round(decision.burn_start * lockstep.NS_PER_S), cmd.burn_start)
-        cmd.burn_duration_s = float(decision.burn_duration)
-        cmd.delta_v_eci_mps.x, cmd.delta_v_eci_mps.y, cmd.delta_v_eci_mps.z = (float(c) for c in decision.delta_v)
-        self._command_pub.publish(cmd)
+        if decision.delta_v is not None:
+            cmd = self._command
+            lockstep.time_msg(t_ns, cmd.header.stamp)
+            lockstep.time_msg(round(decision.burn_start * lockstep.NS_PER_S), cmd.burn_start)
+            cmd.burn_duration_s = float(decision.burn_duration)
+            cmd.delta_v_eci_mps.x, cmd.delta_v_eci_mps.y, cmd.delta_v_eci_mps.z = (float(c) for c in decision.delta_v)
+            self._command_pub.publish(cmd)
         status = self._status
         lockstep.time_msg(t_ns, status.header.stamp)
         status.horizon = int(decision.index)
+        status.kind = decision.kind
         status.cost = float(decision.cost)
         status.predicted_miss_m = float(decision.predicted_miss)
-        status.solve_wall_time_s = float(decision.solve_wall_time)
         status.generations = int(decision.generations)
-        if hasattr(status, 'fallback'):
-            status.fallback = bool(decision.fallback)
-            status.message = decision.message
+        status.fallback = bool(decision.fallback)
+        status.message = decision.message
         self._status_pub.publish(status)
+        timing = self._timing
+        timing.header.stamp = status.header.stamp
+        timing.horizon, timing.kind = status.horizon, status.kind
+        timing.wall_time_s = float(decision.solve_wall_time)
+        self._timing_pub.publish(timing)
+        self._log(decision)
+
+    def _log(self, decision: core.Decision) -> None:
+        if decision.kind == mission.KIND_DESIGN:
+            if decision.fallback:
+                self.get_logger().error(f'mission failed: {decision.message}')
+                lockstep.request_exit(self, EXIT_MISSION_FAILED)
+                return
+            self.get_logger().info(
+                f'reference designed online at t={decision.feedback_time:.3f} s in {decision.solve_wall_time:.2f} s: '
+                + self._describe_reference(self.reference) + f'; {json.dumps(self.mission.design_summary)}')
+            return
+        if decision.delta_v is None:
+            self.get_logger().error(decision.message)
+            return
         text = (f'impulse {decision.index} ({decision.kind}): burn at {decision.burn_start:.3f} s for '
                 f'{decision.burn_duration:g} s, |dv| {np.linalg.norm(decision.delta_v):.3f} m/s, dv_eci '
                 f'{np.round(decision.delta_v, 4).tolist()} m/s, cost {decision.cost:.6g}, predicted miss '

@@ -19,6 +19,8 @@ import subprocess
 import sys
 from pathlib import Path
 
+from nmpc_guidance import figures as figures_mod
+
 KEYS = ('final_distance_m', 'final_relative_speed_mps', 'total_delta_v_mps', 'reference_delta_v_mps',
         'delta_v_overhead_mps', 't_final_s', 'process_model')
 
@@ -42,7 +44,7 @@ def study(scenario: str, seeds: list[int], out: Path, in_process: bool = False,
                   file=sys.stderr)
             continue
         row = {'seed': seed, **{k: figures.get(k) for k in KEYS},
-               'max_solve_time_s': max(figures.get('solve_time_s') or [0.0]),
+               'max_solve_time_s': max(figures_mod.solve_times(run_dir) or [0.0]),
                'wall_time_s': results.get('wall_time_s')}
         rows.append(row)
         print(f"seed {seed}: final distance {row['final_distance_m']:.1f} m, relative speed "

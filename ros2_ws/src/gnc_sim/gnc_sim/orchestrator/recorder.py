@@ -136,7 +136,9 @@ class Recorder:
         from rclpy.event_handler import SubscriptionEventCallbacks
         from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
         msg_type = msgconv.import_message_type(type_name)
-        sink = CsvSink(self.run_dir / spec.csv_name)
+        path = self.run_dir / spec.csv_name
+        path.parent.mkdir(exist_ok=True)
+        sink = CsvSink(path)
         self.sinks[spec.topic] = sink
         self.types[spec.topic] = type_name
         self.durability[spec.topic] = 'transient_local' if durable else 'volatile'

@@ -413,7 +413,7 @@ class _Run:
         facts.phases_s = self._phases(recorder)
         if recorder is not None:
             self._tick_facts(recorder)
-            facts.records = {t: {'type': recorder.types[t], 'csv': s.path.name,
+            facts.records = {t: {'type': recorder.types[t], 'csv': s.path.relative_to(self.out).as_posix(),
                                  'rows': len(s.rows), 'durability': recorder.durability[t]}
                              for t, s in recorder.sinks.items()}
             facts.warnings = recorder.warnings()

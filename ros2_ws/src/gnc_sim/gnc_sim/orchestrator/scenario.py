@@ -71,11 +71,14 @@ class NodeSpec:
 
 @dataclass(frozen=True)
 class RecordSpec:
-    """A recorded topic; ``type`` None means: take it from the graph at start-up."""
+    """A recorded topic; ``type`` None means: take it from the graph at start-up. ``wall``: the topic
+    carries wall-clock quantities (e.g. /guidance/timing), not reproducible from run to run, so it is
+    written apart, under ``wall/`` in the run folder."""
 
     topic: str
     type: str | None
     csv_name: str
+    wall: bool = False
 
 
 @dataclass(frozen=True)
@@ -132,6 +135,9 @@ class Scenario:
         if self.seed is not None:
             params['seed'] = self.seed
         return params
+
+
+WALL_DIR = 'wall'    # recorded topics of wall-clock quantities (RecordSpec.wall), apart from the reproducible ones
 
 
 def csv_name(topic: str) -> str:
@@ -555,10 +561,12 @@ def _record_entries(record: Any) -> tuple[RecordSpec, ...]:
 
 def _record_entry(item: Any, where: str) -> RecordSpec:
     if isinstance(item, dict):
-        _no_unknown_keys(item, where, ('topic', 'type'))
+        _no_unknown_keys(item, where, ('topic', 'type', 'wall'))
         if 'topic' not in item:
             raise ScenarioError(f'{where}.topic: missing')
-        topic, type_name = item['topic'], item.get('type')
+        topic, type_name, wall = item['topic'], item.get('type'), item.get('wall', False)
+        if not isinstance(wall, bool):
+            raise ScenarioError(f'{where}.wall: must be true or false, got {wall!r}')
         if type_name is not None and (not isinstance(type_name, str)
                                       or not _TYPE_NAME.match(type_name)):
             raise ScenarioError(f"{where}.type: must be a message type like "
@@ -566,11 +574,12 @@ def _record_entry(item: Any, where: str) -> RecordSpec:
         if type_name is not None:
             _check_importable(type_name, f'{where}.type')
     else:
-        topic, type_name = item, None
+        topic, type_name, wall = item, None, False
     if not isinstance(topic, str) or not _TOPIC_NAME.match(topic):
         raise ScenarioError(f"{where}: must be an absolute topic name like '/demo/state', "
                             f'got {topic!r}')
-    return RecordSpec(topic=topic, type=type_name, csv_name=csv_name(topic))
+    name = csv_name(topic)
+    return RecordSpec(topic=topic, type=type_name, csv_name=f'{WALL_DIR}/{name}' if wall else name, wall=wall)
 
 
 def _check_importable(type_name: str, where: str) -> None:

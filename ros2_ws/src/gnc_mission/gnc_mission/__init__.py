@@ -1,0 +1,1 @@
+"""The mission: phase manager node (flight software) and the mission figures."""

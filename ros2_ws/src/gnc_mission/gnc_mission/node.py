@@ -1,0 +1,135 @@
+"""Mission manager (``ros2 run gnc_mission mission_manager``, node ``mission_manager``): the mission's phases.
+
+Flight software: it decides the phase (detumble -> rendezvous -> hold, or failed) from what the
+spacecraft knows, and publishes it on ``/mission/phase`` (gnc_msgs/MissionPhase, reliable,
+transient-local: a late subscriber, ``ros2 topic echo`` included, gets the current phase at once).
+The logic is :mod:`gnc_mission.phases`.
+
+Inputs:
+- ``/attitude/state`` (gnc_msgs/AttitudeState, frame 'body'): |omega| of each state. As a lockstep
+  participant the manager parks every tick until the state stamped at that tick has arrived, so the
+  detumble -> rendezvous change is decided at a tick that does not depend on the machine: the
+  change is published before the tick is acknowledged, stamped with that tick;
+- ``/guidance/status`` (gnc_msgs/GuidanceStatus): the velocity-matching impulse (kind 'match') starts
+  the hold; a failed online design (kind 'design', fallback) fails the mission. These changes are
+  stamped with the status's own stamp.
+
+Bad input: a state in another frame than 'body' or with NaN rates is rejected (logged, counted) and
+treated as still tumbling; an out-of-order state is ignored (logged). Parameters are validated at
+start-up (exit 2 naming the parameter).
+"""
+
+from __future__ import annotations
+
+import math
+
+from rclpy.node import Node
+
+from gnc_sim import lockstep
+
+from gnc_mission import phases
+
+PHASE_TOPIC = '/mission/phase'
+ATTITUDE_TOPIC = '/attitude/state'
+STATUS_TOPIC = '/guidance/status'
+ATTITUDE_FRAME = 'body'
+
+
+class MissionManager(Node):
+    """Publishes the mission phase; decides detumble -> rendezvous on the tick it happens."""
+
+    DEFAULT_NAME = 'mission_manager'
+
+    def __init__(self, **kwargs) -> None:
+        super().__init__(self.DEFAULT_NAME, **kwargs)
+        from gnc_msgs.msg import AttitudeState, GuidanceStatus, MissionPhase
+        threshold = lockstep.number('rate_threshold_radps', lockstep.declare(
+            self, 'rate_threshold_radps', 1e-3, 'Detumbled when the body rate |omega| stays below this '
+            '[rad/s] for dwell_s'), strictly_above=0.0)
+        dwell = lockstep.number('dwell_s', lockstep.declare(
+            self, 'dwell_s', 300.0, 'Sim time |omega| must stay below rate_threshold_radps before the '
+            'rendezvous phase begins [s]'), minimum=0.0)
+        self.machine = phases.PhaseMachine(threshold, dwell)
+        self.counts = {'rejected_state': 0, 'old_state': 0}
+        self._rates: dict[int, float] = {}       # stamp -> |omega| received, not yet used by a tick
+        self._newest_ns: int | None = None
+        self._msg_type = MissionPhase
+        self._phase_pub = self.create_publisher(MissionPhase, PHASE_TOPIC, lockstep.DATA_QOS)
+        self.create_subscription(AttitudeState, ATTITUDE_TOPIC, self._on_state, lockstep.DATA_QOS)
+        self.create_subscription(GuidanceStatus, STATUS_TOPIC, self._on_status, lockstep.DATA_QOS)
+        self.participant = lockstep.LockstepParticipant(self, self._on_tick)
+        self.get_logger().info(f'mission manager: rendezvous once |omega| < {threshold:g} rad/s for '
+                               f'{dwell:g} s; hold after the velocity-matching impulse')
+
+    # --- ticks ------------------------------------------------------------------------------------
+    def _on_tick(self, t_ns: int) -> bool:
+        return self._use_state(t_ns)
+
+    def _use_state(self, t_ns: int) -> bool:
+        """Decide on the state stamped t_ns if it is here (True: the tick is done)."""
+        if t_ns not in self._rates:
+            return False
+        rate = self._rates.pop(t_ns)
+        self._rates = {t: r for t, r in self._rates.items() if t > t_ns}
+        change = self.machine.on_attitude(t_ns, rate)
+        if change is not None:
+            self._publish(change)
+        return True
+
+    # --- input ------------------------------------------------------------------------------------
+    def _on_state(self, msg) -> None:
+        stamp = lockstep.stamp_to_ns(msg.header.stamp)
+        if self._newest_ns is not None and stamp <= self._newest_ns:
+            if stamp < self._newest_ns:
+                self._count('old_state', f'attitude state stamped t={lockstep.format_time(stamp)} s is older '
+                                         f'than t={lockstep.format_time(self._newest_ns)} s: ignored')
+            return
+        self._newest_ns = stamp
+        w = msg.angular_velocity_body_radps
+        rate = math.sqrt(w.x * w.x + w.y * w.y + w.z * w.z)
+        if msg.header.frame_id != ATTITUDE_FRAME or not math.isfinite(rate):
+            why = (f"header.frame_id {msg.header.frame_id!r}, expected '{ATTITUDE_FRAME}'"
+                   if msg.header.frame_id != ATTITUDE_FRAME else 'angular velocity contains NaN or Inf')
+            self._count('rejected_state', f'attitude state stamped t={lockstep.format_time(stamp)} s rejected: '
+                                          f'{why}; counted as still tumbling')
+            rate = math.inf
+        self._rates[stamp] = rate
+        pending = self.participant.pending_ns
+        if pending is not None and pending == stamp and self._use_state(stamp):
+            self.participant.ack(stamp)
+
+    def _on_status(self, msg) -> None:
+        change = self.machine.on_guidance(lockstep.stamp_to_ns(msg.header.stamp), msg.kind, bool(msg.fallback),
+                                          msg.message, float(msg.predicted_miss_m))
+        if change is not None:
+            self._publish(change)
+
+    def _count(self, kind: str, text: str) -> None:
+        self.counts[kind] += 1
+        n = self.counts[kind]
+        if n <= 5 or n % 1000 == 0:
+            self.get_logger().error(f'{text} [{kind}: {n} so far]')
+
+    # --- output -----------------------------------------------------------------------------------
+    def _publish(self, change: phases.PhaseChange) -> None:
+        msg = self._msg_type()
+        lockstep.time_msg(change.t_ns, msg.header.stamp)
+        msg.phase = change.phase
+        msg.name = change.name
+        msg.reason = change.reason
+        msg.sequence = change.sequence
+        msg.body_rate_radps = change.body_rate_radps
+        self._phase_pub.publish(msg)
+        log = self.get_logger().error if change.phase == phases.FAILED else self.get_logger().info
+        log(f'phase {change.name} at t={lockstep.format_time(change.t_ns)} s: {change.reason}')
+
+
+NODE_CLASS = MissionManager
+
+
+def main(args=None) -> None:
+    lockstep.run_node(MissionManager, args)
+
+
+if __name__ == '__main__':
+    main()

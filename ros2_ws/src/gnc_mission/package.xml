@@ -1,0 +1,22 @@
+<?xml version="1.0"?>
+<?xml-model href="http://download.ros.org/schema/package_format3.xsd" schematypens="http://www.w3.org/2001/XMLSchema"?>
+<package format="3">
+  <name>gnc_mission</name>
+  <version>0.1.0</version>
+  <description>The mission: the phase manager (detumble, rendezvous, hold) and the mission figures.</description>
+  <maintainer email="gnc-sim@example.com">GNC simulation developers</maintainer>
+  <license>Apache-2.0</license>
+
+  <exec_depend>rclpy</exec_depend>
+  <exec_depend>gnc_msgs</exec_depend>
+  <exec_depend>gnc_core</exec_depend>
+  <exec_depend>gnc_sim</exec_depend>
+  <exec_depend>detumble_ctrl</exec_depend>
+  <exec_depend>nmpc_guidance</exec_depend>
+
+  <test_depend>python3-pytest</test_depend>
+
+  <export>
+    <build_type>ament_python</build_type>
+  </export>
+</package>
