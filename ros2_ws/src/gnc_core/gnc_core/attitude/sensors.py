@@ -11,7 +11,7 @@ over a batch (leading axes), each drawing its white noise from its own ``numpy.r
 Every sample draws its three normals even when sigma is 0, so the k-th sample always uses the
 k-th triple of its stream (a run with and without noise see the same draws, scaled). The caller
 owns the generators and names them (``gnc_core.detumble.sampled.build_sensors`` uses the named
-streams of ``gnc_core.detumble.montecarlo.stream``).
+streams of ``gnc_core.detumble.streams.stream``).
 
 The covariance a driver would publish is ``sigma^2 I_3`` (the white part; the bias is a
 constant error, not in the covariance): :func:`covariance_row_major`.

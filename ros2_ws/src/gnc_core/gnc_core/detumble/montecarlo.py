@@ -35,7 +35,6 @@ import csv
 import json
 import math
 import time
-import zlib
 from dataclasses import asdict, dataclass, field as dataclass_field
 from pathlib import Path
 from typing import Callable, Sequence
@@ -45,6 +44,7 @@ import numpy as np
 from ..attitude import field as geomag
 from . import paper_cases
 from .simulate import simulate
+from .streams import stream   # also this module's public name for it (tests, tools)
 
 DEFAULT_GAINS = (0.25, 0.5, 0.75, 1.0, 1.25, 1.5, 1.75, 2.0)
 STREAMS = ('rate_direction', 'attitude', 'beta_m', 'orbit_phase')
@@ -107,11 +107,6 @@ class MonteCarloConfig:
         out['gain_scales'] = list(self.gain_scales)
         out['moments'] = list(self.moments)
         return out
-
-
-def stream(seed: int, name: str) -> np.random.Generator:
-    """The named random stream ``name`` of ``seed`` (independent of every other name)."""
-    return np.random.default_rng(np.random.SeedSequence(int(seed), spawn_key=(zlib.crc32(name.encode()),)))
 
 
 @dataclass
