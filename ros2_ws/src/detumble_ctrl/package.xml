@@ -12,7 +12,6 @@
   <exec_depend>sensor_msgs</exec_depend>
   <exec_depend>gnc_core</exec_depend>
   <exec_depend>gnc_sim</exec_depend>
-  <exec_depend>attitude_plant</exec_depend>
 
   <test_depend>python3-pytest</test_depend>
 

@@ -60,10 +60,11 @@ import numpy as np
 from rclpy.node import Node
 
 from gnc_core.attitude import plant, sensors
+from gnc_core.detumble import laws, sampled
 from gnc_sim import lockstep
-from gnc_sim.lockstep import ParameterError
+from gnc_sim.attitude_plant_params import describe_field_model, plant_config
 
-from . import core, field_model, instruments, params
+from . import instruments
 
 STATE_TOPIC = '/attitude/state'
 FIELD_TOPIC = '/attitude/magnetic_field'
@@ -71,57 +72,6 @@ MAGNETOMETER_TOPIC = '/attitude/magnetometer'
 GYRO_TOPIC = '/attitude/gyro'
 COMMAND_TOPIC = '/attitude/dipole_command'
 APPLIED_TOPIC = '/attitude/applied_dipole'
-# Table 1, cases A and B (normalised at start-up)
-DEFAULT_RATE = [0.604, -0.760, -0.384]
-DEFAULT_QUATERNION = [-0.062, 0.925, -0.007, 0.375]
-ORBIT_SOURCES = ('parameters', 'orbit_state')
-
-
-def plant_config(node) -> dict:
-    """Declare (on a Node) or read (from a dict of values) and validate every parameter of the plant
-    (ParameterError names a bad one)."""
-    inertia = params.declare_inertia(node)
-    omega0 = lockstep.vector3('initial_rate_radps', params.get(
-        node, 'initial_rate_radps', DEFAULT_RATE,
-        'Initial absolute angular velocity omega_B in body axes [rad/s] (paper cases A/B: '
-        '0.604, -0.760, -0.384)'))
-    q_raw = params.finite_list('initial_quaternion', params.get(
-        node, 'initial_quaternion', DEFAULT_QUATERNION,
-        'Initial attitude of the body relative to the orbit frame, Q_BO as (x, y, z, w) = the '
-        "paper's (q1, q2, q3, q4), scalar last; normalised at start-up"), (4,))
-    if math.sqrt(sum(v * v for v in q_raw)) < 1e-6:
-        raise ParameterError('initial_quaternion', f'must not be (nearly) zero, got {q_raw!r}')
-    orbit = field_model.declare(node, params.declare_orbit(node))
-    limit, mode = params.declare_saturation(node)
-    period_ns = params.declare_control_period_ns(node)
-    step_angle = lockstep.number('step_angle_rad', params.get(
-        node, 'step_angle_rad', 0.1,
-        'RK4 sub-step as a rotation angle: h = step_angle_rad / |omega| (at most max_step_s); '
-        '0 = fixed sub-step max_step_s [rad]'), minimum=0.0)
-    max_step = lockstep.number('max_step_s', params.get(
-        node, 'max_step_s', 5.0, 'Longest RK4 sub-step within a tick [s]'), strictly_above=0.0)
-    source = params.choice('orbit_source', params.get(
-        node, 'orbit_source', 'parameters',
-        "Where the orbit comes from: 'parameters' (the circular orbit above, Eq. (5)) or "
-        "'orbit_state' (the gnc_msgs/OrbitState an orbit plant publishes every tick on "
-        'orbit_state_topic; the tick then also waits for it)'), ORBIT_SOURCES)
-    topic = params.get(node, 'orbit_state_topic', '/servicer/orbit_state',
-                       "Topic of the orbit plant's gnc_msgs/OrbitState (orbit_source = orbit_state)")
-    spacecraft = params.get(node, 'spacecraft', 'servicer',
-                            'Spacecraft name expected in the OrbitState messages')
-    for name, value in (('orbit_state_topic', topic), ('spacecraft', spacecraft)):
-        if not isinstance(value, str) or not value:
-            raise ParameterError(name, f'must be a non-empty string, got {value!r}')
-    if source == 'orbit_state' and orbit.neglect_field_rotation:
-        raise ParameterError('neglect_field_rotation', "case A* (frozen field) needs "
-                             "orbit_source = parameters")
-    sensing = instruments.declare(node, period_ns)
-    if source == 'orbit_state' and sensing['duty_off_ns'] > 0:
-        raise ParameterError('duty_off_s', 'duty cycling needs orbit_source = parameters')
-    return dict(inertia=inertia, omega0=np.array(omega0), q0=np.array(q_raw), orbit=orbit,
-                max_dipole=limit, saturation=mode, control_period_ns=period_ns,
-                step_angle=step_angle, max_step=max_step, orbit_source=source,
-                orbit_state_topic=topic, spacecraft=spacecraft, **sensing)
 
 
 class AttitudePlant(Node):
@@ -186,7 +136,7 @@ class AttitudePlant(Node):
             f'|omega0| = {np.linalg.norm(c["omega0"]):.6f} rad/s, coil limit {c["max_dipole"]} A m^2 '
             f'({c["saturation"]}), control period {self.period_ns / lockstep.NS_PER_S} s '
             f'(0 = every tick)')
-        self.get_logger().info(field_model.describe(o))
+        self.get_logger().info(describe_field_model(o))
 
     # -- ticks ---------------------------------------------------------------------------------
     def _on_tick(self, t_ns: int) -> bool:
@@ -213,7 +163,7 @@ class AttitudePlant(Node):
         return True
 
     def _needs_command(self) -> bool:
-        return core.is_control_instant(self.model.t_ns, self.period_ns)
+        return sampled.is_control_instant(self.model.t_ns, self.period_ns)
 
     def _try_step(self) -> bool:
         """Step to the parked tick if its command is here (or none is due at the state's time)."""
@@ -328,7 +278,7 @@ class AttitudePlant(Node):
                                   'holding the previous dipole')
             return
         raw = np.array([msg.dipole_body_am2.x, msg.dipole_body_am2.y, msg.dipole_body_am2.z])
-        dipole, bad, saturated = core.safe_dipole(raw, self.config['max_dipole'],
+        dipole, bad, saturated = laws.safe_dipole(raw, self.config['max_dipole'],
                                                   self.config['saturation'])
         if bad:
             self._reject('nan', f'command at t={lockstep.format_time(stamp)} s is not finite '

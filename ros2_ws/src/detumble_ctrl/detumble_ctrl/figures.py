@@ -86,10 +86,10 @@ def history(records: Mapping[str, list]) -> dict[str, np.ndarray]:
 
 
 def compute(run_dir, records: Mapping[str, list]) -> dict[str, Any]:
-    from attitude_plant import node as plant_node
     from detumble_ctrl import node as ctrl_node
+    from gnc_sim.attitude_plant_params import plant_config
     run_dir = Path(run_dir)
-    plant = plant_node.plant_config(node_params(run_dir, 'attitude_plant', 'attitude_plant'))
+    plant = plant_config(node_params(run_dir, 'attitude_plant', 'attitude_plant'))
     ctrl = ctrl_node.controller_config(node_params(run_dir, 'detumble_ctrl', 'detumble_ctrl'))
     period = plant['orbit'].period_s
     h = history(records)

@@ -31,8 +31,8 @@ import math
 import numpy as np
 from rclpy.node import Node
 
-from attitude_plant import core as plant_core
-from attitude_plant import params
+from gnc_core.detumble import sampled
+from gnc_sim import attitude_params as params
 from gnc_sim import lockstep
 
 from . import core
@@ -155,7 +155,7 @@ class DetumbleController(Node):
         pending = self.participant.pending_ns
         problem = core.check_state(omega, field, quaternion)
         t_s = stamp / lockstep.NS_PER_S
-        if plant_core.is_control_instant(stamp, self.period_ns):
+        if sampled.is_control_instant(stamp, self.period_ns):
             if problem is not None:
                 self._count('bad_state', f'state at t={lockstep.format_time(stamp)} s rejected: '
                                          f'{problem}; commanding zero dipole')

@@ -113,3 +113,15 @@ def safe_command(dipole_body, max_dipole, mode: str = 'clip') -> tuple[np.ndarra
     rejected = ~np.all(np.isfinite(dipole), axis=-1)
     cleaned = np.where(rejected[..., None], 0.0, dipole)
     return saturate_kernel(cleaned, limit, mode), rejected, np.abs(cleaned) > limit
+
+
+def safe_dipole(dipole, max_dipole: float, mode: str = 'clip') -> tuple[np.ndarray, bool, np.ndarray]:
+    """One incoming dipole command (3,) [A m^2, body axes] made safe: (dipole to apply (3,),
+    rejected, saturated axes (3,)), for the actuator end of a link (the attitude plant node).
+
+    NaN/inf: rejected, zero dipole. Over the coil limit ``max_dipole`` [A m^2]: saturated per
+    ``mode`` (``clip``: each coil on its own, as real coils saturate; ``scale``: direction kept).
+    :func:`safe_command` does the work; this only unbatches its flag.
+    """
+    applied, rejected, saturated = safe_command(np.asarray(dipole, dtype=float), max_dipole, mode)
+    return applied, bool(rejected), saturated

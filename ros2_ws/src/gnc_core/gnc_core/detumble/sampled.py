@@ -13,13 +13,15 @@ t_k+1. Batched over leading axes; body axes; SI units.
   ``|d2b/dt2| T / 2 + O(T^2)`` (a test checks this bound).
 - :class:`SensorConfig`: magnetometer (noise, bias, coil coupling) and rate gyro (noise, bias) of
   :mod:`gnc_core.attitude.sensors`, their noise from the named streams ``magnetometer_noise`` and
-  ``gyro_noise`` of a seed (:func:`gnc_core.detumble.montecarlo.stream`), one draw of each per
+  ``gyro_noise`` of a seed (:func:`gnc_core.detumble.streams.stream`), one draw of each per
   sample (per control instant in the core, per tick in the plant node: the same numbers when the
   clock step equals the control period).
 - Duty cycling: the coils are off over ``[t_k - duty_off, t_k)`` before every control instant, so
   the magnetometer sample at t_k is taken with the coils off (no coupling term). :func:`duty_split`
   cuts an integration interval at the switching instant; :func:`coils_on_at` says whether the
   coils drive at a sample instant.
+- :func:`is_control_instant`: whether a state stamped t [ns] falls on a control instant t_k = k T
+  (the rule the plant and controller nodes share).
 """
 
 from __future__ import annotations
@@ -32,6 +34,7 @@ import numpy as np
 from ..attitude import sensors
 from ..attitude.checks import finite_array
 from . import laws
+from .streams import stream
 
 LAWS = ('rate', 'bdot', 'modified_bdot')
 STREAMS = ('magnetometer_noise', 'gyro_noise')
@@ -102,7 +105,6 @@ class SensorConfig:
 
     def build(self, seed: int) -> tuple[sensors.Magnetometer, sensors.RateGyro]:
         """The two sensors with their named noise streams of ``seed``."""
-        from .montecarlo import stream
         return (sensors.Magnetometer(self.magnetometer_sigma_t, self.magnetometer_bias_t,
                                      stream(seed, STREAMS[0]), self.coupling()),
                 sensors.RateGyro(self.gyro_sigma_radps, self.gyro_bias_radps, stream(seed, STREAMS[1])))
@@ -126,6 +128,14 @@ def duty_split(t0, t1, next_instant, duty_off) -> list[tuple[object, object, boo
     if switch <= t0:
         return [(t0, t1, False)]
     return [(t0, switch, True), (switch, t1, False)]
+
+
+def is_control_instant(t_ns: int, control_period_ns: int) -> bool:
+    """True when the controller answers the state stamped t_ns [ns]: every state if the period is
+    0, else the states at whole multiples of the period in sim time (t = k * period). The plant
+    (which waits for those commands) and the controller (which sends them) both apply this rule,
+    so each knows the other's instants without watching the traffic."""
+    return control_period_ns <= 0 or t_ns % control_period_ns == 0
 
 
 def coils_on_at(t_ns: int, period_ns: int, duty_off_ns: int) -> bool:

@@ -1,6 +1,8 @@
 """Parameters shared by the attitude plant and the detumble controller (declared and validated
 here so both read the orbit, the dipole, the inertia and the control period the same way; a
-scenario gives them once in its ``/**`` section).
+scenario gives them once in its ``/**`` section). In gnc_sim, not in either package, because the
+controller is flight software and must not import the plant package (nor the plant the
+controller's); the plant's own parameters are :mod:`gnc_sim.attitude_plant_params`.
 
 Angles are given in degrees (``*_deg``) and converted to rad here; everything else SI.
 Each bad value raises ``gnc_sim.lockstep.ParameterError`` naming the parameter (exit code 2).
