@@ -80,6 +80,28 @@ def test_a_burn_matches_dop853_and_gives_its_delta_v_whatever_the_tick_phase():
     assert finite_burn_error < 0.05    # [m/s]: the check is tight
 
 
+def test_the_velocity_change_across_a_burn_is_the_burns_flown_delta_v():
+    """Burn.flown_delta_v (what the node publishes on /<name>/applied_burn) is what the plant
+    flies: with the burn minus without it, at the burn's end, equals it as a vector. The two runs
+    differ only by the thrust and by gravity at their slightly different positions; the
+    displacement grows as a t^2 / 2, the gravity gradient is at most 2 mu / r^3 (J2 adds ~1e-3 of
+    that), so the velocity difference strays from delta_v by at most
+    2 mu / r^3 * |a| T^3 / 6 (= 0.033 m/s here for |dv| = 90 m/s in 30 s): the tolerance."""
+    p = plant()
+    burn = p.schedule('servicer', round(BURN_START_S * NS), BURN_S, DV)
+    assert burn.duration_s == (burn.end_ns - burn.start_ns) / NS == BURN_S
+    flown = np.array(burn.flown_delta_v)
+    assert np.array_equal(flown, np.array(burn.acceleration) * burn.duration_s)
+    assert np.allclose(flown, DV, rtol=1e-12, atol=0)   # only the ns rounding of the duration
+    p.step_to(burn.end_ns)
+    coast = run(plant(), [burn.end_ns / NS]).state('servicer')
+    r = np.linalg.norm(coast[:3])
+    tolerance = 2.0 * STANDARD.mu / r ** 3 * np.linalg.norm(burn.acceleration) * burn.duration_s ** 3 / 6.0
+    error = np.linalg.norm((p.state('servicer')[3:] - coast[3:]) - flown)
+    assert error < tolerance < 0.05        # [m/s], against |delta_v| = 90 m/s
+    assert error > 0.05 * tolerance        # the gravity effect is there: the bound is not loose by far
+
+
 def test_the_paper_truth_model_flies_the_same_delta_v():
     t_after = BURN_START_S + BURN_S
     burned = run(plant('paper'), [500.0, t_after], [(BURN_START_S, BURN_S, DV)]).state('servicer')

@@ -139,12 +139,15 @@ class Commander(TestProcessNode):
         self.plan = plan
         self.states: dict[str, dict[int, np.ndarray]] = {'servicer': {}, 'target': {}}
         self.status = None
+        self.applied: dict[str, list] = {'servicer': [], 'target': []}   # /<name>/applied_burn messages
         self.ImpulseCommand = ImpulseCommand
         self.pubs = {topic: self.node.create_publisher(ImpulseCommand, topic, lockstep.DATA_QOS)
                      for topic in ('/servicer/impulse_command', '/target/impulse_command')}
         for name in self.states:
             self.node.create_subscription(OrbitState, f'/{name}/orbit_state',
                                           lambda m, n=name: self._on_state(n, m), lockstep.DATA_QOS)
+            self.node.create_subscription(ImpulseCommand, f'/{name}/applied_burn',
+                                          lambda m, n=name: self.applied[n].append(m), lockstep.DATA_QOS)
         self.node.create_subscription(ClockStatus, '/clock/status', self._on_status, lockstep.STATUS_QOS)
         self.participant = lockstep.LockstepParticipant(self.node, self._on_tick)
 
@@ -212,21 +215,44 @@ def fly(tmp_path, env, domain_id, step_s, plan, end_s=300.0, tag='run'):
             ticks = round(end_s / step_s) + 1
             commander.spin_until(lambda: len(commander.states['servicer']) == ticks, 10.0, 'every state')
             assert procs.code('orbit_plant') is None, 'the plant keeps running'
-            return commander.states, log_dir
+            commander.spin_for(0.5)          # any applied burn still in flight (none expected)
+            return commander.states, log_dir, commander.applied
     finally:
         commander.close()
+
+
+def check_applied_burns(applied, burn) -> None:
+    """The accepted command, and only it, on /servicer/applied_burn with the values the plant flies
+    (core.Burn: duration rounded to ns, delta_v = acceleration x duration); the rejected ones (NaN,
+    past burn_start, ... and the one on /target/impulse_command) are not published."""
+    start, duration, dv = burn
+    assert applied['target'] == [], 'a rejected command was published as applied'
+    assert len(applied['servicer']) == 1, [m.burn_start for m in applied['servicer']]
+    msg = applied['servicer'][0]
+    expected = core.OrbitPlant(core.PlantConfig((core.SpacecraftConfig('servicer', tuple(SERVICER)),)),
+                               0).check_command('servicer', round(start * NS), duration, dv)
+    assert msg.header.frame_id == 'eci' and msg.spacecraft == 'servicer'
+    # accepted at tick 0: the commander publishes before it acknowledges t = 0, so the plant has it
+    # before the clock can send t = 10 s
+    assert (msg.header.stamp.sec, msg.header.stamp.nanosec) == (0, 0)
+    assert msg.burn_start.sec * NS + msg.burn_start.nanosec == expected.start_ns
+    assert msg.burn_duration_s == expected.duration_s
+    flown = (msg.delta_v_eci_mps.x, msg.delta_v_eci_mps.y, msg.delta_v_eci_mps.z)
+    assert flown == expected.flown_delta_v          # the plant's numbers, bit for bit
+    assert np.allclose(flown, dv, rtol=1e-12, atol=0)
 
 
 def test_a_commanded_burn_is_flown_whatever_the_tick_phase_and_every_bad_command_is_rejected(
         tmp_path, fast_env, ros_domain):
     good = (S, 'servicer', 'eci') + GOOD_BURN
     plan = {0: [good] + [command for command, _ in BAD_COMMANDS.values()], 200 * NS: [PAST[0]]}
-    states, log_dir = fly(tmp_path, fast_env, ros_domain.domain_id, 10.0, plan)
+    states, log_dir, applied = fly(tmp_path, fast_env, ros_domain.domain_id, 10.0, plan)
     log = (log_dir / 'orbit_plant.log').read_text()
     for label, (_, words) in list(BAD_COMMANDS.items()) + [('past', PAST)]:
         assert any('rejected, no thrust' in line and words in line for line in log.splitlines()), (label, log)
     assert log.count('rejected, no thrust') == len(BAD_COMMANDS) + 1
     assert log.count('burn scheduled for servicer') == 1
+    check_applied_burns(applied, GOOD_BURN)
     # only the good burn was flown: the servicer equals DOP853 coast - burn arc - coast
     start, duration, dv = GOOD_BURN
     rv = core.coast_reference(SERVICER, [0.0, start])[-1]
@@ -241,5 +267,5 @@ def test_a_commanded_burn_is_flown_whatever_the_tick_phase_and_every_bad_command
     flown = np.linalg.norm(states['servicer'][130 * NS][3:] - coast[3:])
     assert abs(flown - np.linalg.norm(dv)) < 0.05     # finite-burn (gravity-gradient) error [m/s]
     # another tick phase (7.5 s steps), the good burn alone: the same trajectory
-    other, _ = fly(tmp_path, fast_env, ros_domain.domain_id, 7.5, {0: [good]}, tag='step-7.5')
+    other, _, _ = fly(tmp_path, fast_env, ros_domain.domain_id, 7.5, {0: [good]}, tag='step-7.5')
     assert np.linalg.norm(other['servicer'][300 * NS][:3] - final[:3]) < 1e-3          # [m]

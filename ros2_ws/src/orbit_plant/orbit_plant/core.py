@@ -117,6 +117,19 @@ class Burn:
     def delta_v_norm(self) -> float:
         return math.sqrt(sum(c * c for c in self.delta_v))
 
+    @property
+    def duration_s(self) -> float:
+        """Duration flown [s]: the scheduled span end_ns - start_ns (the command's duration
+        rounded to whole ns)."""
+        return (self.end_ns - self.start_ns) / NS_PER_S
+
+    @property
+    def flown_delta_v(self) -> tuple:
+        """Velocity change the plant flies [m/s, ECI]: acceleration x duration_s. It is the
+        commanded delta_v up to the ns rounding of the duration, and what the plant reports on
+        ``/<name>/applied_burn``."""
+        return tuple(a * self.duration_s for a in self.acceleration)
+
 
 def orbit_problems(rv, constants: EarthConstants = STANDARD, surface_m: float = EQUATORIAL_RADIUS_M) -> list[str]:
     """What is wrong with a Cartesian initial state as an orbit (empty list: nothing)."""

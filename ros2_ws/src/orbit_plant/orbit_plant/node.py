@@ -23,6 +23,13 @@ spacecraft (or one that does not match the topic), a frame_id other than 'eci', 
 after the newest published state (the stamp is that of the state the command answers), a burn
 that overlaps one already scheduled for that spacecraft.
 
+Applied burns: each accepted command is published once, at acceptance, as the burn the plant will
+fly, on ``/<name>/applied_burn`` (gnc_msgs/ImpulseCommand, DATA_QOS): header.stamp = the plant's
+tick when it accepted it (sim time), frame_id 'eci', spacecraft, burn_start, burn_duration_s and
+delta_v_eci_mps of the scheduled ``core.Burn`` (duration rounded to whole ns, delta_v =
+acceleration x that duration [m/s]), so a recorder sees what was flown, not what was asked.
+Rejected commands are not published (only logged).
+
 Truth model (``truth_model``): 'cowell' (point mass + J2, RK4, default) or 'paper' (mean secular
 + Appendix A long- and short-periodic terms). Details in ``orbit_plant.core``.
 """
@@ -42,6 +49,7 @@ from orbit_plant import core
 
 STATE_TOPIC = '/{}/orbit_state'
 COMMAND_TOPIC = '/{}/impulse_command'
+APPLIED_TOPIC = '/{}/applied_burn'
 FRAME = 'eci'
 INITIAL_STATE_KINDS = ('paper_example', 'cartesian', 'elements')
 
@@ -171,6 +179,8 @@ class OrbitPlantNode(Node):
         self._early: list[tuple] = []          # commands received before the first tick
         self._state_msgs = {}
         self._state_pubs = {}
+        self._applied_pubs = {}
+        self._impulse_type = ImpulseCommand
         for sc in self.config.spacecraft:
             msg = OrbitState()
             msg.header.frame_id = FRAME
@@ -178,6 +188,8 @@ class OrbitPlantNode(Node):
             self._state_msgs[sc.name] = msg
             self._state_pubs[sc.name] = self.create_publisher(
                 OrbitState, STATE_TOPIC.format(sc.name), lockstep.DATA_QOS)
+            self._applied_pubs[sc.name] = self.create_publisher(
+                ImpulseCommand, APPLIED_TOPIC.format(sc.name), lockstep.DATA_QOS)
             self.create_subscription(ImpulseCommand, COMMAND_TOPIC.format(sc.name),
                                      lambda m, topic_sc=sc.name: self._on_command(m, topic_sc),
                                      lockstep.DATA_QOS)
@@ -240,10 +252,23 @@ class OrbitPlantNode(Node):
                 f'{list(delta_v)!r})')
             return
         self.accepted.append(burn)
+        self._publish_applied(burn)
         self.get_logger().info(
             f'burn scheduled for {spacecraft}: |delta_v| {burn.delta_v_norm:.6g} m/s over '
             f'[{lockstep.format_time(burn.start_ns)}, {lockstep.format_time(burn.end_ns)}) s, acceleration '
             f'{math.sqrt(sum(c * c for c in burn.acceleration)):.6g} m/s^2')
+
+    def _publish_applied(self, burn: core.Burn) -> None:
+        """The accepted burn as the plant flies it, stamped with the tick that accepted it."""
+        msg = self._impulse_type()
+        msg.header.frame_id = FRAME
+        lockstep.time_msg(self.plant.t_ns, msg.header.stamp)
+        msg.spacecraft = burn.spacecraft
+        lockstep.time_msg(burn.start_ns, msg.burn_start)
+        msg.burn_duration_s = burn.duration_s
+        dv = msg.delta_v_eci_mps
+        dv.x, dv.y, dv.z = burn.flown_delta_v
+        self._applied_pubs[burn.spacecraft].publish(msg)
 
 
 NODE_CLASS = OrbitPlantNode
