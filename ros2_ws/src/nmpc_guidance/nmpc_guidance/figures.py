@@ -77,6 +77,15 @@ def _boolean(value) -> bool:
     return value if isinstance(value, bool) else str(value) == 'True'
 
 
+def designer_from_params(run_dir: Path):
+    """The guidance node's online designer, built from its params file with the node's own declarations
+    and validation (``gnc_sim.offline_params``): designer(servicer_rv, target_rv) -> (reference, summary)."""
+    from gnc_sim.offline_params import OfflineParameters
+    from nmpc_guidance.node import guidance_config, online_designer
+    config, params = guidance_config(OfflineParameters(node_parameters(run_dir, GUIDANCE_NODE)))
+    return online_designer(config, params)
+
+
 def reference_from_params(run_dir: Path):
     """Rebuild the guidance node's reference from its params file (None if it cannot)."""
     from gnc_core.guidance.prediction import ProcessModel
