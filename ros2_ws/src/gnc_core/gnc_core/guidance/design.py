@@ -34,8 +34,9 @@ from scipy.optimize import minimize
 from ..orbit import elements as el
 from ..orbit._checks import as_finite
 from ..orbit.constants import STANDARD, EarthConstants
-from .reference import (DEFAULT_FLOOR_ALTITUDE_M, EQUATORIAL_RADIUS_M, ReferenceRefused, SmoothReference,
-                        _check_state, check_coplanar)
+from . import table1
+from .trajectory import (DEFAULT_FLOOR_ALTITUDE_M, EQUATORIAL_RADIUS_M, ReferenceRefused, SmoothReference,
+                         _check_state, check_coplanar)
 from .twobody import kepler_propagate, kepler_propagate_fast, perigee_radius, semi_major_axis
 
 T_SCALE = 1e3      # [s] per optimiser unit of coast time
@@ -340,6 +341,5 @@ def guess_from_reference(reference: SmoothReference, name='previous') -> DesignG
 
 def table1_guess(omega_in_anomaly=True) -> DesignGuess:
     """Table 1 as a start: its coasts (correct Kepler timing by default) and its a_2..a_5 (N = 5)."""
-    from . import table1
     times, _ = table1.impulse_times(omega_in_anomaly)
     return DesignGuess(times, np.array(table1.TABLE1_A_KM[1:5]) * table1.KM, 'table1')
