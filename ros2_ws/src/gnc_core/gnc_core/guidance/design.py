@@ -72,6 +72,10 @@ class _Problem:
     min_coast: float
     a_bounds: tuple
     a_endpoints: tuple            # semi-major axes of the servicer's and the target's orbits [m]
+    servicer_rv0: np.ndarray      # (6,) the ECI states at t = 0 the reference is built on [m, m/s]
+    target_rv0: np.ndarray
+    constants: EarthConstants
+    floor_altitude: float         # [m] above the equatorial radius (the exact floor, without FLOOR_MARGIN_M)
 
     @property
     def n_var(self):
@@ -217,7 +221,7 @@ def _spread_penalty_grad(coasts, mean_coast):
     return SPREAD_WEIGHT * (d_first - d_last)
 
 
-def _solve(problem: _Problem, z0, max_iter):
+def _solve(problem: _Problem, z0, max_iter, ftol=1e-12):
     evaluator = _Evaluator(problem)
     n = problem.n
     mean_coast = problem.transfer_time / n / T_SCALE
@@ -234,7 +238,7 @@ def _solve(problem: _Problem, z0, max_iter):
                                         jac=lambda z: evaluator.jacobian('eq', z)),
                                    dict(type='ineq', fun=lambda z: evaluator.value('ineq', z),
                                         jac=lambda z: evaluator.jacobian('ineq', z))],
-                      options=dict(maxiter=max_iter, ftol=1e-12))
+                      options=dict(maxiter=max_iter, ftol=ftol))
     return result
 
 
@@ -248,20 +252,39 @@ def _to_impulses(problem: _Problem, z):
 def design_reference(servicer_rv0, target_rv0, *, n_impulses=5, transfer_time=9000.0,
                      constants: EarthConstants = STANDARD, floor_altitude=DEFAULT_FLOOR_ALTITUDE_M,
                      min_coast=60.0, guesses=(), n_seeded=4, seed=0, max_iter=200,
-                     position_tolerance=1.0, speed_tolerance=1e-3, return_all=False):
+                     position_tolerance=1.0, speed_tolerance=1e-3, return_all=False, structured_starts=True):
     """Least-total-Delta-v smooth N-impulse reference meeting the target at ``transfer_time`` (SI, ECI).
 
     servicer_rv0, target_rv0: coplanar ECI states at t = 0 [m, m/s]; n_impulses N >= 2;
     transfer_time t_f [s]; floor_altitude [m] above the equatorial radius (6378.137 km) for every
     perigee; min_coast [s]: least time between impulses (and before the first); guesses: DesignGuess
     starts tried first (e.g. ``table1_guess``), then two structured starts (dip to the floor, phase,
-    climb), then n_seeded seeded quasi-random starts (``seed``).
+    climb; left out with structured_starts=False), then n_seeded seeded quasi-random starts (``seed``).
     A design is accepted when the two-body rendezvous misses by <= position_tolerance [m] and
     speed_tolerance [m/s] and every perigee is above the floor. Returns the SmoothReference (and, with
     return_all, also a list of (guess name, total Delta v or None, message) per start).
     Raises ValueError for bad input (non-coplanar states included) and ReferenceDesignError if no
     start meets the constraints.
     """
+    problem = make_problem(servicer_rv0, target_rv0, n_impulses=n_impulses, transfer_time=transfer_time,
+                           constants=constants, floor_altitude=floor_altitude, min_coast=min_coast)
+    starts = list(guesses)
+    if structured_starts:
+        starts += _structured_guesses(problem)
+    starts += _seeded_guesses(problem, n_seeded, seed)
+    best, log, _ = solve_from_starts(problem, starts, max_iter=max_iter, position_tolerance=position_tolerance,
+                                     speed_tolerance=speed_tolerance)
+    if best is None:
+        raise ReferenceDesignError(
+            f'no smooth {n_impulses}-impulse reference meets the target in {problem.transfer_time:.1f} s with '
+            f'every perigee above {floor_altitude / 1e3:.0f} km (tried {len(starts)} starts); the transfer time '
+            f'may be too short for the phase to be made up above the floor')
+    return (best, log) if return_all else best
+
+
+def make_problem(servicer_rv0, target_rv0, *, n_impulses, transfer_time, constants: EarthConstants = STANDARD,
+                 floor_altitude=DEFAULT_FLOOR_ALTITUDE_M, min_coast=60.0) -> _Problem:
+    """Check the inputs of ``design_reference`` and set up its fixed-time problem (ValueError for bad input)."""
     servicer_rv0 = _check_state(servicer_rv0, 'servicer_rv0')
     target_rv0 = _check_state(target_rv0, 'target_rv0')
     mu = constants.mu
@@ -287,17 +310,31 @@ def design_reference(servicer_rv0, target_rv0, *, n_impulses=5, transfer_time=90
     planar = plane.to_plane(np.stack([servicer_rv0, kepler_propagate(target_rv0, transfer_time, mu)]))
     planar[:, [2, 5]] = 0.0
     a_ends = (float(semi_major_axis(servicer_rv0, mu)), float(semi_major_axis(target_rv0, mu)))
-    problem = _Problem(planar[0], planar[1], n_impulses, transfer_time, mu, floor_radius + FLOOR_MARGIN_M, min_coast,
-                       (floor_radius, 2.0 * max(a_ends)), a_ends)
-    starts = list(guesses) + _structured_guesses(problem) + _seeded_guesses(problem, n_seeded, seed)
-    best, log = None, []
+    return _Problem(planar[0], planar[1], n_impulses, transfer_time, mu, floor_radius + FLOOR_MARGIN_M, min_coast,
+                    (floor_radius, 2.0 * max(a_ends)), a_ends, servicer_rv0, target_rv0, constants, floor_altitude)
+
+
+def solve_from_starts(problem: _Problem, starts, *, max_iter=200, position_tolerance=1.0, speed_tolerance=1e-3,
+                      ftol=1e-12):
+    """SLSQP from each DesignGuess in ``starts``; the cheapest accepted design wins (vanishing impulses pinned).
+
+    ftol: SLSQP's objective tolerance [km/s] (a looser one is a quicker, slightly less polished design).
+
+    Returns (SmoothReference or None, log of (guess name, total Delta v [m/s] or None, message) per start,
+    least two-body miss [m] at t_f among the starts whose orbits all keep the floor, or inf if none did).
+    """
+    best, log, least_miss = None, [], np.inf
     for guess in starts:
-        result = _solve(problem, _initial_vector(problem, guess), max_iter)
+        result = _solve(problem, _initial_vector(problem, guess), max_iter, ftol)
         times, dv = _to_impulses(problem, result.x)
+        flown = _simulate(problem, result.x[None])
+        if np.all(flown['margins'] >= 0.0) and flown['last_coast'][0] > 0.0:
+            least_miss = min(least_miss, float(np.linalg.norm(flown['position_error'][0])))
         try:
-            if np.any(np.diff(np.concatenate([[0.0], times])) < min_coast - 1e-6):
+            if np.any(np.diff(np.concatenate([[0.0], times])) < problem.min_coast - 1e-6):
                 raise ReferenceRefused('coast shorter than min_coast')
-            reference = SmoothReference.from_impulses(servicer_rv0, target_rv0, times, dv, constants, floor_altitude)
+            reference = SmoothReference.from_impulses(problem.servicer_rv0, problem.target_rv0, times, dv,
+                                                      problem.constants, problem.floor_altitude)
             miss, speed_error = reference.rendezvous_error()
             if miss > position_tolerance or speed_error > speed_tolerance:
                 raise ReferenceRefused(f'misses the target by {miss:.3g} m, {speed_error:.3g} m/s')
@@ -308,13 +345,8 @@ def design_reference(servicer_rv0, target_rv0, *, n_impulses=5, transfer_time=90
         if best is None or reference.total_delta_v < best.total_delta_v:
             best = reference
     if best is not None:
-        best = pin_vanishing_impulses(best, constants, floor_altitude)
-    if best is None:
-        raise ReferenceDesignError(
-            f'no smooth {n_impulses}-impulse reference meets the target in {transfer_time:.1f} s with every '
-            f'perigee above {floor_altitude / 1e3:.0f} km (tried {len(starts)} starts); the transfer time may '
-            f'be too short for the phase to be made up above the floor')
-    return (best, log) if return_all else best
+        best = pin_vanishing_impulses(best, problem.constants, problem.floor_altitude)
+    return best, log, least_miss
 
 
 def pin_vanishing_impulses(reference: SmoothReference, constants: EarthConstants = STANDARD,
