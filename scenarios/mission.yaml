@@ -30,9 +30,13 @@ scenario:
   - /servicer/orbit_state
   - /target/orbit_state
   - {topic: /servicer/impulse_command, type: gnc_msgs/msg/ImpulseCommand}
+  - {topic: /servicer/applied_burn, type: gnc_msgs/msg/ImpulseCommand}        # the burns as the plant flies them
   - {topic: /guidance/status, type: gnc_msgs/msg/GuidanceStatus}
   - {topic: /guidance/timing, type: gnc_msgs/msg/GuidanceTiming, wall: true}   # wall-clock solve times, under wall/
   figures: gnc_mission.figures:compute
+  summary: [t95_orbits, tF_orbits, detumbled_s, design_time_s, reference_delta_v_mps, reference_t_final_s,
+            final_distance_m, final_relative_speed_mps, total_delta_v_mps, delta_v_overhead_mps, hold_max_distance_m,
+            hold_within_radius]
   seed: 1
   startup_timeout_s: 40.0
 
@@ -117,7 +121,7 @@ guidance:
         H: [1000.0, 1000.0, 1000.0, 1000.0, 1000.0, 1000.0]
     reference: {source: online, max_transfer_time_s: 12000.0, n_impulses: 5, floor_altitude_m: 150000.0}
     design_delay_s: 1.0
-    hold: {period_s: 300.0, offset_rtn_m: [0.0, 0.0, 0.0]}
+    hold: {period_s: 300.0, offset_rtn_m: [0.0, 0.0, 0.0], radius_m: 100.0}
     state_timeout_s: 20.0
     decision_lead_s: 1.0
     midcourse_corrections: 2

@@ -44,11 +44,13 @@ KIND_HOLD = 'hold'
 class MissionSettings:
     """design_delay [s]: from the rendezvous phase's start to the design tick (>= one tick, so the
     phase message is at guidance before it is needed); hold_period [s] (0: no hold);
-    hold_offset_rtn (3,) [m]: aim point in the target's RTN frame."""
+    hold_offset_rtn (3,) [m]: aim point in the target's RTN frame; hold_radius [m]: a hold decision
+    that finds the servicer farther from the target says so in its message (not a fallback)."""
 
     design_delay: float = 1.0
     hold_period: float = 0.0
     hold_offset_rtn: tuple = (0.0, 0.0, 0.0)
+    hold_radius: float = 100.0
 
 
 class MissionGuidance:
@@ -174,10 +176,13 @@ class MissionGuidance:
         except (ValueError, np.linalg.LinAlgError, FloatingPointError) as exc:
             return _no_command(index, KIND_HOLD, t_s, f'hold correction {index}: failed ({exc}); no burn',
                                fallback=True, wall=time.perf_counter() - start)
+        distance = float(np.linalg.norm(np.asarray(servicer_rv[:3]) - np.asarray(target_rv[:3])))
+        outside = (f'hold correction {index}: the servicer is {distance:.1f} m from the target, outside the hold '
+                   f'radius of {self.settings.hold_radius:g} m' if distance > self.settings.hold_radius else '')
         return core.Decision(index=index, kind=KIND_HOLD, burn_start=t_s, burn_duration=cfg.burn_duration,
                              delta_v=correction.delta_v, cost=math.nan, predicted_miss=correction.predicted_miss,
                              solve_wall_time=time.perf_counter() - start, generations=0,
-                             t_final=self.plan.t_final + self.epoch_ns / NS_PER_S, feedback_time=t_s)
+                             t_final=self.plan.t_final + self.epoch_ns / NS_PER_S, message=outside, feedback_time=t_s)
 
     def _schedule_next_hold(self, t_ns: int) -> None:
         self.hold_count += 1

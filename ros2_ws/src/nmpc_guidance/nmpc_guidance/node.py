@@ -238,7 +238,12 @@ def mission_settings(node: Node) -> mission.MissionSettings:
     offset = lockstep.vector3('hold.offset_rtn_m', declare(
         node, 'hold.offset_rtn_m', [0.0, 0.0, 0.0], "Hold aim point relative to the target, in the target's "
         'RTN frame (radial, along-track, normal) [m]'))
-    return mission.MissionSettings(design_delay=delay, hold_period=period, hold_offset_rtn=offset)
+    radius = number('hold.radius_m', declare(
+        node, 'hold.radius_m', 100.0, 'The hold keeps the servicer within this distance of the target [m]: a '
+        'hold decision that finds it farther logs a warning (and the mission figures judge hold_max_distance_m '
+        'against it)'), strictly_above=0.0)
+    return mission.MissionSettings(design_delay=delay, hold_period=period, hold_offset_rtn=offset,
+                                   hold_radius=radius)
 
 
 def online_designer(config: core.GuidanceConfig, params: dict):
@@ -438,6 +443,8 @@ class NmpcGuidanceNode(Node):
                 f'generations, t_N {decision.t_final:.1f} s')
         if decision.fallback:
             self.get_logger().error(f'{decision.message} ({text})')
+        elif decision.message:
+            self.get_logger().warn(f'{decision.message} ({text})')
         else:
             self.get_logger().info(text)
 

@@ -81,6 +81,16 @@ class Progress:
         self.stream.flush()
         self._printed = True
 
+    def note(self, text: str) -> None:
+        """A line of its own (e.g. what the run does after its last tick), after any in-place line."""
+        if not self.enabled:
+            return
+        if self.tty and self._printed:
+            self.stream.write('\n')
+            self._printed = False
+        self.stream.write(text + '\n')
+        self.stream.flush()
+
     def finish(self) -> None:
         """Print the last state and end the in-place line."""
         if not self.enabled:

@@ -85,6 +85,7 @@ def build(scenario: Scenario, facts: RunFacts, outcome: Outcome, exit_code: int)
         'nodes': [n.as_dict() for n in facts.nodes],
         'records': facts.records,
         'figures': facts.figures,
+        'summary': key_figures(facts.figures, scenario.summary),
         'warnings': facts.warnings,
     }
     if not outcome.ok:
@@ -126,9 +127,32 @@ def write(path: Path, results: dict) -> None:
     tmp.replace(path)
 
 
+SUMMARY_DEFAULT_COUNT = 12   # scalar figures printed when the scenario names none
+
+
+def key_figures(figures: dict | None, names: tuple[str, ...] | None) -> dict[str, Any]:
+    """The figures the end-of-run summary shows: those the scenario names (missing ones as None),
+    else the first scalar ones (numbers, booleans, short strings)."""
+    figures = figures or {}
+    if names is not None:
+        return {name: figures.get(name) for name in names}
+    scalars = {k: v for k, v in figures.items()
+               if isinstance(v, (int, float, bool)) or (isinstance(v, str) and len(v) <= 40)}
+    return dict(list(scalars.items())[:SUMMARY_DEFAULT_COUNT])
+
+
+def _format_figure(value: Any) -> str:
+    if isinstance(value, float):
+        return f'{value:.6g}'
+    return 'n/a' if value is None else str(value)
+
+
 def summary(results: dict) -> str:
-    """One line for the terminal: 'run ok: ...' or 'run failed: <reason>'."""
+    """For the terminal: 'run ok: ...' or 'run failed: <reason>', then the key figures, one per line."""
     if results['status'] == 'ok':
-        return (f"run ok: {results['ticks']} ticks, sim {results['sim_time_s']:.3f} s in "
+        head = (f"run ok: {results['ticks']} ticks, sim {results['sim_time_s']:.3f} s in "
                 f"{results['wall_time_s']:.2f} s wall")
-    return f"run failed: {results['failure']['reason']}"
+    else:
+        head = f"run failed: {results['failure']['reason']}"
+    lines = [f'  {name} = {_format_figure(value)}' for name, value in (results.get('summary') or {}).items()]
+    return '\n'.join([head] + lines)

@@ -419,13 +419,13 @@ class _Run:
             facts.warnings = recorder.warnings()
         if host is not None:
             facts.nodes = host.node_records()
-        if outcome.ok and self.spec.figures and recorder is not None:
+        self.progress.finish()
+        if self.spec.figures and recorder is not None:
             outcome = self._figures(recorder, outcome)
         if not outcome.ok and outcome.log_node and host is not None:
             facts.log_tail = host.log_tail(outcome.log_node)
         if recorder is not None:
             recorder.close()
-        self.progress.finish()
         code = supervise.exit_code(outcome)
         document = results_mod.build(self.spec, facts, outcome, code)
         results_mod.write(self.out / 'results.json', document)
@@ -448,14 +448,22 @@ class _Run:
                 'shutdown': None if last is None else now - last}
 
     def _figures(self, recorder: Recorder, outcome: Outcome) -> Outcome:
+        """The scenario's figures of what was recorded, for a failed run too (what was flown up to the
+        failure); a figures function that raises fails an ok run, and leaves a failed one's reason as it is."""
+        started = time.monotonic()
+        self.progress.note(f"figures: computing ({self.spec.figures})")
         try:
             figures = figures_function(self.spec.figures)(self.out, recorder.records())
             if not isinstance(figures, dict):
                 raise TypeError(f'returned {type(figures).__name__}, not a dict')
             self.facts.figures = figures
+            self.progress.note(f'figures: done in {time.monotonic() - started:.1f} s')
             return outcome
         except (Exception, ScenarioError) as exc:  # noqa: BLE001 - reported, not raised
             traceback.print_exc()
+            if not outcome.ok:
+                self.facts.figures = {'error': f'figures of the failed run could not be computed: {exc!r}'}
+                return outcome
             return Outcome(False, 'scenario.figures', f"figures '{self.spec.figures}' failed: "
                            f'{exc!r}', supervise.FIGURES)
 

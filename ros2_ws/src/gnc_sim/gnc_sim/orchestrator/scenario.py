@@ -36,6 +36,7 @@ _SCENARIO_KEYS = {
     'nodes': 'node name -> {package, executable}',
     'record': 'topics to record, one CSV each',
     'figures': "'module:function' computing the scenario's figures",
+    'summary': 'names of the figures printed at the end of a run (default: its scalar figures)',
     'seed': 'default seed for every node (overridden by --seed)',
     'startup_timeout_s': 'wall seconds for the nodes to come up',
     'stall_timeout_s': 'wall seconds without a tick before the run is declared stalled',
@@ -116,6 +117,7 @@ class Scenario:
     figures: str | None
     seed: int | None
     clock: ClockSpec
+    summary: tuple[str, ...] | None
     recorder_params: dict[str, Any]
     startup_timeout_s: float
     stall_timeout_s: float
@@ -261,6 +263,7 @@ def validate(document: Any, name: str, path: Path, seed: int | None = None,
     clock = _clock_spec(nodes, sections)
     record = _record_entries(head.get('record', []))
     figures = _figures(head.get('figures'))
+    summary = _summary(head.get('summary'))
     scenario_seed = _optional(head, 'seed', int, RESERVED_KEY, None)
     if scenario_seed is not None and scenario_seed < 0:
         raise ScenarioError(f'{RESERVED_KEY}.seed: must be >= 0, got {scenario_seed}')
@@ -271,7 +274,7 @@ def validate(document: Any, name: str, path: Path, seed: int | None = None,
     if effective_seed is not None:
         as_run[RESERVED_KEY] = {**head, 'seed': effective_seed}
     return Scenario(name=name, path=path, description=description, nodes=nodes, record=record,
-                    figures=figures, seed=effective_seed, clock=clock,
+                    figures=figures, seed=effective_seed, clock=clock, summary=summary,
                     recorder_params=sections.get(RECORDER_NAME, {}), startup_timeout_s=startup,
                     stall_timeout_s=stall, document=as_run)
 
@@ -588,6 +591,15 @@ def _check_importable(type_name: str, where: str) -> None:
         import_message_type(type_name)
     except (ImportError, ValueError) as exc:
         raise ScenarioError(f'{where}: unknown message type {type_name!r} ({exc})') from None
+
+
+def _summary(names: Any) -> tuple[str, ...] | None:
+    where = f'{RESERVED_KEY}.summary'
+    if names is None:
+        return None
+    if not isinstance(names, list) or not all(isinstance(n, str) and n for n in names):
+        raise ScenarioError(f'{where}: must be a list of figure names, got {names!r}')
+    return tuple(names)
 
 
 def _figures(spec: Any) -> str | None:
