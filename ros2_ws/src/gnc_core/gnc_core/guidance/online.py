@@ -25,7 +25,10 @@ has tilted apart by a small angle. ``design_online`` handles both on top of ``de
   far from the example's 90 degrees find no start that converges.
 
 Deterministic: no clock, no random state beyond ``design``'s seeded starts; same inputs, same output.
-SI units, ECI frame.
+SI units, ECI frame. Cost (N = 5, the example's orbits, max_transfer_time 12,000 s, 11-12 transfer
+times): 1.0-4.8 s of CPU on one core over 12 phase angles; the caller times it (not in the output).
+Designs within DELTA_V_TIE_MPS of the least Delta v count as equal and the shortest transfer time
+among them is chosen (the Delta v can be flat over thousands of seconds of t_f).
 """
 
 from __future__ import annotations
@@ -41,7 +44,7 @@ from ..orbit._checks import as_finite
 from ..orbit.constants import STANDARD, EarthConstants
 from . import design
 from .design import DesignGuess, ReferenceDesignError
-from .trajectory import DEFAULT_FLOOR_ALTITUDE_M, EQUATORIAL_RADIUS_M, SmoothReference, _check_state
+from .trajectory import DEFAULT_FLOOR_ALTITUDE_M, SmoothReference, _check_state
 from .twobody import OrbitPlane, semi_major_axis
 
 DEFAULT_COPLANAR_TOLERANCE_RAD = 1e-2   # ~0.57 deg: ~70 km out of plane at 7000 km, ~130 m/s of plane change
