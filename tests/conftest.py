@@ -26,3 +26,9 @@ def ros_domain(monkeypatch):
 def ros_env(ros_domain):
     """Environment dict for subprocesses of a test (this process's env plus the domain)."""
     return ros_domain.env(dict(os.environ))
+
+
+@pytest.fixture(scope='module')
+def ros_domain_factory():
+    """For module-scoped fixtures: ``with ros_domain_factory() as lease: ... lease.env()``."""
+    return acquire_domain

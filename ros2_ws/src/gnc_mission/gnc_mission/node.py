@@ -33,6 +33,7 @@ PHASE_TOPIC = '/mission/phase'
 ATTITUDE_TOPIC = '/attitude/state'
 STATUS_TOPIC = '/guidance/status'
 ATTITUDE_FRAME = 'body'
+RATE_HISTORY = 10_000    # ticks of |omega| kept to stamp guidance-caused changes (a status arrives within a few)
 
 
 class MissionManager(Node):
@@ -52,6 +53,7 @@ class MissionManager(Node):
         self.machine = phases.PhaseMachine(threshold, dwell)
         self.counts = {'rejected_state': 0, 'old_state': 0}
         self._rates: dict[int, float] = {}       # stamp -> |omega| received, not yet used by a tick
+        self._used: dict[int, float] = {}        # stamp -> |omega| of the recent ticks (for guidance's reports)
         self._newest_ns: int | None = None
         self._msg_type = MissionPhase
         self._phase_pub = self.create_publisher(MissionPhase, PHASE_TOPIC, lockstep.DATA_QOS)
@@ -71,6 +73,9 @@ class MissionManager(Node):
             return False
         rate = self._rates.pop(t_ns)
         self._rates = {t: r for t, r in self._rates.items() if t > t_ns}
+        self._used[t_ns] = rate
+        while len(self._used) > RATE_HISTORY:
+            self._used.pop(next(iter(self._used)))
         change = self.machine.on_attitude(t_ns, rate)
         if change is not None:
             self._publish(change)
@@ -99,8 +104,9 @@ class MissionManager(Node):
             self.participant.ack(stamp)
 
     def _on_status(self, msg) -> None:
-        change = self.machine.on_guidance(lockstep.stamp_to_ns(msg.header.stamp), msg.kind, bool(msg.fallback),
-                                          msg.message, float(msg.predicted_miss_m))
+        stamp = lockstep.stamp_to_ns(msg.header.stamp)
+        change = self.machine.on_guidance(stamp, msg.kind, bool(msg.fallback), msg.message, float(msg.predicted_miss_m),
+                                          self._used.get(stamp, math.nan))
         if change is not None:
             self._publish(change)
 

@@ -53,14 +53,13 @@ class PhaseMachine:
         self.dwell_ns = round(dwell_s * NS_PER_S)
         self.changes: list[PhaseChange] = []
         self._below_since_ns: int | None = None
-        self._last_rate = math.nan
 
     @property
     def phase(self) -> int | None:
         return self.changes[-1].phase if self.changes else None
 
-    def _change(self, phase: int, t_ns: int, reason: str) -> PhaseChange:
-        change = PhaseChange(phase, t_ns, reason, len(self.changes), self._last_rate)
+    def _change(self, phase: int, t_ns: int, reason: str, rate: float) -> PhaseChange:
+        change = PhaseChange(phase, t_ns, reason, len(self.changes), rate)
         self.changes.append(change)
         return change
 
@@ -68,11 +67,10 @@ class PhaseMachine:
         """An attitude state stamped t_ns with |omega| [rad/s]; the phase change it causes, if any.
         A non-finite rate counts as above the threshold (a tumble cannot be ruled out)."""
         rate = float(body_rate_radps)
-        self._last_rate = rate
         if self.phase is None:
             return self._change(DETUMBLE, t_ns, f'released tumbling at |omega| = {rate:.6g} rad/s; '
                                                 f'rendezvous once |omega| < {self.rate_threshold:g} rad/s '
-                                                f'for {self.dwell_ns / NS_PER_S:g} s')
+                                                f'for {self.dwell_ns / NS_PER_S:g} s', rate)
         if self.phase != DETUMBLE:
             return None
         if not (math.isfinite(rate) and rate < self.rate_threshold):
@@ -85,17 +83,19 @@ class PhaseMachine:
         since = self._below_since_ns / NS_PER_S
         return self._change(RENDEZVOUS, t_ns, f'detumbled: |omega| < {self.rate_threshold:g} rad/s since '
                                               f't = {since:.3f} s ({self.dwell_ns / NS_PER_S:g} s), now '
-                                              f'{rate:.3g} rad/s')
+                                              f'{rate:.3g} rad/s', rate)
 
     def on_guidance(self, t_ns: int, kind: str, fallback: bool, message: str,
-                    predicted_miss_m: float = math.nan) -> PhaseChange | None:
-        """A guidance status (stamp t_ns, kind, fallback, message); the phase change it causes, if any."""
+                    predicted_miss_m: float = math.nan, body_rate_radps: float = math.nan) -> PhaseChange | None:
+        """A guidance status (stamp t_ns, kind, fallback, message); the phase change it causes, if any.
+        body_rate_radps: |omega| of the attitude state stamped t_ns (NaN if unknown); the status arrives
+        at no particular tick, so the caller looks the rate up by stamp for a reproducible record."""
         if self.phase != RENDEZVOUS:
             return None
         if kind == 'design' and fallback:
-            return self._change(FAILED, t_ns, f'no rendezvous: {message}')
+            return self._change(FAILED, t_ns, f'no rendezvous: {message}', body_rate_radps)
         if kind == 'match':
             return self._change(HOLD, t_ns, f'arrived: velocity-matching impulse decided at t = '
                                             f'{t_ns / NS_PER_S:.3f} s (predicted miss {predicted_miss_m:.1f} m); '
-                                            'holding at the target')
+                                            'holding at the target', body_rate_radps)
         return None
