@@ -3,7 +3,9 @@
 A lockstep participant sees every tick of ``/clock`` (its own RELIABLE subscription; rclpy's time
 source takes ``/clock`` best-effort with depth 1 and may skip ticks) and tells the sim clock on
 ``/clock/ack`` when it has finished a tick; the clock publishes tick k+1 only when every declared
-participant acknowledged tick k. See docs/clock-protocol.md.
+participant due at tick k acknowledged it. A participant with ``lockstep_period_s`` P > 0 works
+only on the ticks at multiples of P (and the first); each ack tells the clock the next one
+(``TickAck.next_due``). See docs/clock-protocol.md.
 
 Typical use, in a node's constructor::
 
@@ -30,6 +32,7 @@ from typing import Any, Callable, Iterable
 from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 
+from gnc_sim.clock import core as clock_core
 from gnc_sim.clock.core import NS_PER_S, format_time  # noqa: F401  (re-exported for nodes)
 CLOCK_TOPIC = '/clock'
 ACK_TOPIC = '/clock/ack'
@@ -171,6 +174,11 @@ class LockstepParticipant:
     :param name: participant name the clock knows; default the ``participant_name`` parameter,
         which defaults to the node's name.
 
+    Period: the parameter ``lockstep_period_s`` (declared here on every participant, default 0 =
+    every tick). With P > 0 (a whole multiple of the clock's step) ``on_tick`` is called only for
+    the ticks with t % P == 0 and the first one (tick 0); the others are received and dropped,
+    and the clock does not wait for this node at them (each ack carries the next due time).
+
     Ticks repeated by the clock (a resend) are not passed on; if the tick had been acknowledged
     the acknowledgement is sent again. A tick older than the last one (a restarted clock) is
     refused with an error naming both times; the node's state is never taken backwards.
@@ -193,6 +201,11 @@ class LockstepParticipant:
         if not isinstance(self.name, str) or not self.name:
             raise ParameterError('participant_name', f'must be a non-empty string, got '
                                                      f'{self.name!r}')
+        self.period_ns = _period_ns(declare(
+            node, clock_core.PERIOD_PARAMETER, 0.0,
+            'Lockstep: this node works on (and the clock waits for it at) the ticks at '
+            't = k * period only, and the first tick [s]; 0 = every tick; > 0 must be a whole '
+            "multiple of the clock's step_s"))
         self.fault_slowdown_s = number('fault_slowdown_s', declare(
             node, 'fault_slowdown_s', 0.0,
             'Fault injection: wall seconds to sleep before each acknowledgement [s]'),
@@ -207,6 +220,7 @@ class LockstepParticipant:
         self.pending_ns: int | None = None     # that tick, while not yet acknowledged
         self.acked_ns: int | None = None       # newest tick acknowledged
         self.ticks = 0
+        self.not_due = 0                       # new ticks dropped: not due for this period
         self.refused = 0                       # ticks refused (clock went backwards)
         self._refusing = False                 # in a run of refused ticks (log its first)
         self._ack = TickAck(participant=self.name)
@@ -225,6 +239,9 @@ class LockstepParticipant:
                     self._send(t_ns)        # a resend: our ack may have been lost
             else:
                 self._refuse(t_ns, last)
+            return
+        if not clock_core.is_due(t_ns, self.period_ns, first=last is None):
+            self.not_due += 1            # the clock does not wait for us at this tick
             return
         if self.pending_ns is not None:
             self._overrun(t_ns)
@@ -266,9 +283,14 @@ class LockstepParticipant:
         self.acked_ns = t_ns
         self._send(t_ns)
 
+    def next_due_ns(self, t_ns: int) -> int:
+        """The next tick after ``t_ns`` this node works on [ns]; 0 = the next one (period 0)."""
+        return clock_core.next_due_ns(t_ns, self.period_ns)
+
     def _send(self, t_ns: int) -> None:
-        stamp = self._ack.stamp
+        stamp, due = self._ack.stamp, self._ack.next_due
         stamp.sec, stamp.nanosec = divmod(t_ns, NS_PER_S)
+        due.sec, due.nanosec = divmod(self.next_due_ns(t_ns), NS_PER_S)
         self._ack_pub.publish(self._ack)
 
     def _refuse(self, t_ns: int, last: int) -> None:
@@ -288,6 +310,15 @@ class LockstepParticipant:
                 ' was acknowledged: the clock is not waiting for this node (paced or fast mode,'
                 f" or '{self.name}' is not among its participants)")
         self.pending_ns = None
+
+
+def _period_ns(value: Any) -> int:
+    """``lockstep_period_s`` -> integer ns (>= 0, whole ns); ParameterError if bad."""
+    try:
+        return clock_core.period_ns_from_seconds(value)
+    except clock_core.ConfigError as exc:
+        problem = str(exc).split(': ', 1)[1]
+        raise ParameterError(clock_core.PERIOD_PARAMETER, problem) from None
 
 
 def _fault_time_ns(name: str, value: Any) -> int | None:

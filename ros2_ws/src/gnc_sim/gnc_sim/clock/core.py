@@ -4,6 +4,12 @@ No ROS here. The node (``gnc_sim.clock.node``) feeds the core wall times (monoto
 acknowledgements and publishes the ticks it hands out. Sim time is integer nanoseconds
 throughout: tick k is at ``start_ns + k * step_ns`` (no float accumulation), tick 0 is the start
 time and the last tick is the one at the end time, so a run publishes N + 1 ticks for N steps.
+
+Lockstep with participant periods: each acknowledgement says when its participant must next be
+waited for (``TickAck.next_due``, from its ``lockstep_period_s``); at each tick the clock waits
+only for the participants due at it (every one at tick 0), and a tick nobody is due at goes out
+at once. Which participants are waited for at which tick is a pure function of the periods
+(:func:`due_participants`).
 """
 
 from __future__ import annotations
@@ -33,6 +39,10 @@ STALE = 'stale'              # for an older tick (e.g. a repeat after a resend)
 FUTURE = 'future'            # for a tick not published yet (another clock in the domain?)
 UNKNOWN = 'unknown'          # not a declared participant
 IGNORED = 'ignored'          # paced and fast mode take no acknowledgements
+BAD_PERIOD = 'bad_period'    # its next_due is not a tick: its lockstep_period_s is bad (run ends)
+
+# The participants' parameter that sets their period (declared by gnc_sim.lockstep).
+PERIOD_PARAMETER = 'lockstep_period_s'
 
 
 class ConfigError(ValueError):
@@ -189,6 +199,63 @@ def _end_ns(value: Any, start_ns: int, step_ns: int) -> int:
     return end_ns
 
 
+def period_ns_from_seconds(value: Any) -> int:
+    """``lockstep_period_s`` (s, >= 0, a whole number of ns) -> integer ns; ConfigError if bad.
+
+    0 means every tick. Whether a period > 0 is a whole multiple of the clock's step is checked
+    against the clock (:func:`check_period`, or the clock when the participant's acks arrive).
+    """
+    period_ns = seconds_to_ns(PERIOD_PARAMETER, value)
+    if period_ns < 0:
+        raise ConfigError(PERIOD_PARAMETER, f'must be >= 0 (0 = every tick), got {value!r}')
+    return period_ns
+
+
+def next_due_ns(t_ns: int, period_ns: int) -> int:
+    """Sim time [ns] of the next tick after ``t_ns`` that a participant of period ``period_ns``
+    must be waited for: the next multiple of the period; 0 (= the next tick) for period 0."""
+    if period_ns <= 0:
+        return 0
+    return (t_ns // period_ns + 1) * period_ns
+
+
+def is_due(t_ns: int, period_ns: int, first: bool = False) -> bool:
+    """True if a participant of period ``period_ns`` works on the tick at ``t_ns``: every tick
+    for period 0; otherwise the first tick (tick 0) and the ticks with t_ns % period_ns == 0."""
+    return period_ns <= 0 or first or t_ns % period_ns == 0
+
+
+def period_problem(period_ns: int, step_ns: int, start_ns: int = 0) -> str | None:
+    """Why ``period_ns`` cannot be a participant's period on this clock (None if it can): > 0
+    periods must be whole multiples of the step, and their multiples must fall on ticks."""
+    if period_ns <= 0:
+        return None
+    if period_ns % step_ns:
+        return (f'must be 0 (every tick) or a whole multiple of the clock\'s step_s = '
+                f'{format_time(step_ns)} s, got {format_time(period_ns)} s')
+    if start_ns % step_ns:
+        return (f'a period > 0 needs start_s ({format_time(start_ns)} s) to be a whole number '
+                f'of steps of {format_time(step_ns)} s (its due times t = k * period must be ticks)')
+    return None
+
+
+def check_period(participant: str, period_s: Any, config: 'ClockConfig') -> int:
+    """A participant's ``lockstep_period_s`` -> ns, checked against the clock; ConfigError naming
+    the parameter and the participant if it is bad (static check, e.g. of a scenario file)."""
+    period_ns = period_ns_from_seconds(period_s)
+    problem = period_problem(period_ns, config.step_ns, config.start_ns)
+    if problem:
+        raise ConfigError(PERIOD_PARAMETER, f"of participant '{participant}' {problem}")
+    return period_ns
+
+
+def due_participants(t_ns: int, start_ns: int, periods: Mapping[str, int]) -> list[str]:
+    """The participants (name -> period [ns], 0 = every tick) the clock waits for at the tick at
+    ``t_ns`` of a run that starts at ``start_ns``: a pure function of the periods."""
+    return sorted(name for name, period in periods.items()
+                  if is_due(t_ns, period, first=t_ns == start_ns))
+
+
 def describe_timeout(waiting: list[str], t_ns: int, timeout_s: float) -> str:
     """"participant 'controller' did not acknowledge tick t=12.300000000 s within 10.0 s"."""
     names = ', '.join(f"'{n}'" for n in waiting)
@@ -211,6 +278,9 @@ class ClockCore:
         self.finished = False
         self.error = ''
         self.waiting: set[str] = set()
+        # lockstep: sim time [ns] of the next tick each participant must be waited for (from its
+        # last acknowledgement's next_due; every participant is due at tick 0)
+        self.next_due: dict[str, int] = {p: config.start_ns for p in config.participants}
         self.sent_at_s: float | None = None     # wall time the waiting tick was first sent
         self.resent_at_s: float | None = None
         self.resends = 0             # repeats of a waiting tick (start-up, lost acks)
@@ -284,11 +354,15 @@ class ClockCore:
         elif self.next_index == 2:
             self.second_sent_s = now_s
         if self.config.lockstep:
-            self.waiting = set(self.config.participants)
+            self.waiting = self.due_at(t_ns)
             self.sent_at_s = self.resent_at_s = now_s
-        elif self.all_published:
-            self.finished = True
+        if not self.waiting and self.all_published:
+            self.finished = True     # (lockstep: nobody is due at the last tick)
         return t_ns
+
+    def due_at(self, t_ns: int) -> set[str]:
+        """Lockstep: the participants that must acknowledge the tick at ``t_ns``."""
+        return {p for p, due in self.next_due.items() if due <= t_ns}
 
     def rebase(self, now_s: float) -> None:
         """Paced mode: the next tick is due now (after a resume or a stall)."""
@@ -297,8 +371,12 @@ class ClockCore:
 
     # -- acknowledgements -------------------------------------------------------------------
 
-    def acknowledge(self, participant: str, t_ns: int) -> str:
-        """Count ``participant``'s acknowledgement of tick ``t_ns``; one of the results above."""
+    def acknowledge(self, participant: str, t_ns: int, next_due_ns: int = 0) -> str:
+        """Count ``participant``'s acknowledgement of tick ``t_ns``; one of the results above.
+
+        ``next_due_ns``: the next tick it must be waited for (TickAck.next_due); <= t_ns (0, the
+        default) means the next tick. One that is not a tick ends the run (BAD_PERIOD, ``error``).
+        """
         if not self.config.lockstep or self.ended:
             return IGNORED
         if participant not in self.config.participants:
@@ -309,13 +387,31 @@ class ClockCore:
         if t_ns < last:
             return STALE
         if participant not in self.waiting:
-            return DUPLICATE
+            return DUPLICATE      # already counted, or not due at this tick
+        problem = self._set_next_due(participant, t_ns, next_due_ns)
+        if problem:
+            self.error = problem
+            return BAD_PERIOD
         self.waiting.discard(participant)
         if self.waiting:
             return ACCEPTED
         if self.all_published:
             self.finished = True
         return COMPLETE
+
+    def _set_next_due(self, participant: str, t_ns: int, next_due_ns: int) -> str | None:
+        """Note when ``participant`` is next due; the error text if that is not a tick."""
+        step, start = self.config.step_ns, self.config.start_ns
+        if next_due_ns <= t_ns:
+            self.next_due[participant] = t_ns + step
+            return None
+        if (next_due_ns - start) % step:
+            return (f"participant '{participant}': parameter '{PERIOD_PARAMETER}' must be 0 "
+                    f'or a whole multiple of the clock\'s step_s = {format_time(step)} s '
+                    f'(ticks at t = {format_time(start)} + k * {format_time(step)} s): it asks '
+                    f'to be waited for next at t={format_time(next_due_ns)} s, which is no tick')
+        self.next_due[participant] = next_due_ns
+        return None
 
     def should_resend(self, now_s: float) -> bool:
         """Lockstep: True (and noted) when the waiting tick is due for a repeat."""

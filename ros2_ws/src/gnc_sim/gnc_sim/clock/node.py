@@ -130,8 +130,9 @@ class SimClock(Node):
         self._clock_pub.publish(self._tick)
 
     def _on_ack(self, msg) -> None:
-        stamp = msg.stamp
-        result = self.core.acknowledge(msg.participant, stamp.sec * core.NS_PER_S + stamp.nanosec)
+        stamp, due = msg.stamp, msg.next_due
+        result = self.core.acknowledge(msg.participant, stamp.sec * core.NS_PER_S + stamp.nanosec,
+                                       due.sec * core.NS_PER_S + due.nanosec)
         if result == core.COMPLETE:
             if self.core.finished:
                 self._finish()
@@ -139,6 +140,9 @@ class SimClock(Node):
                 self._publish_ready(time.monotonic())
         elif result in (core.UNKNOWN, core.FUTURE):
             self._odd_ack(result, msg)
+        elif result == core.BAD_PERIOD:
+            self.get_logger().error(self.core.error)
+            self._end(lockstep.EXIT_BAD_PARAMETER)
 
     def _odd_ack(self, result: str, msg) -> None:
         t_ns = lockstep.stamp_to_ns(msg.stamp)
