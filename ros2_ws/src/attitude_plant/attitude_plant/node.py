@@ -29,7 +29,12 @@ on ``orbit_state_topic`` (default ``/servicer/orbit_state``, ``spacecraft`` chec
 the field is the same Earth-fixed tilted dipole evaluated at the ECI position (beta_m, tilt,
 moment, Earth rate from the parameters), in the orbit frame of (r, v), and the orbit frame turns
 at |r x v| / r^2; between the states at t_k and t_k+1 position and velocity are the cubic Hermite
-arc. Each tick then also waits for the orbit state stamped at the tick (tick 0 included). A bad
+arc. Each tick then also waits for the orbit state stamped at the tick (tick 0 included).
+``orbit_state_period_s`` > 0 (the orbit plant's ``lockstep_period_s``, e.g. 1 s beside a 0.2 s
+attitude loop) says the orbit plant publishes only at t = k * orbit_state_period_s: the plant
+waits for the orbit state only at those ticks (and tick 0), and between them the state at each
+tick is the two-body (Kepler) prediction from the last orbit state (``orbit_constants``' mu;
+error ~1 cm over 1 s under J2), joined by the same Hermite arcs. A bad
 orbit state (other spacecraft, other frame, NaN, no orbit plane, stale stamp) is rejected and
 logged; the tick keeps waiting for a valid one. On a circular orbit both sources agree to
 round-off (a test).
@@ -109,6 +114,7 @@ def plant_config(node) -> dict:
                        "Topic of the orbit plant's gnc_msgs/OrbitState (orbit_source = orbit_state)")
     spacecraft = params.get(node, 'spacecraft', 'servicer',
                             'Spacecraft name expected in the OrbitState messages')
+    orbit_period_ns, constants = _orbit_sampling(node, source)
     for name, value in (('orbit_state_topic', topic), ('spacecraft', spacecraft)):
         if not isinstance(value, str) or not value:
             raise ParameterError(name, f'must be a non-empty string, got {value!r}')
@@ -121,7 +127,33 @@ def plant_config(node) -> dict:
     return dict(inertia=inertia, omega0=np.array(omega0), q0=np.array(q_raw), orbit=orbit,
                 max_dipole=limit, saturation=mode, control_period_ns=period_ns,
                 step_angle=step_angle, max_step=max_step, orbit_source=source,
-                orbit_state_topic=topic, spacecraft=spacecraft, **sensing)
+                orbit_state_topic=topic, spacecraft=spacecraft,
+                orbit_state_period_ns=orbit_period_ns, orbit_constants=constants, **sensing)
+
+
+def _orbit_sampling(node, source: str):
+    """``orbit_state_period_s`` (integer ns, 0 = every tick) and ``orbit_constants`` (the Earth
+    constant set whose mu predicts the orbit between orbit states)."""
+    from gnc_core.orbit.constants import CONSTANT_SETS, constants_by_name
+    from gnc_sim.clock import core as clock_core
+    name = 'orbit_state_period_s'
+    value = params.get(node, name, 0.0,
+                       'orbit_source = orbit_state: sim time between the orbit states the orbit '
+                       "plant publishes [s] (its lockstep_period_s); 0 = every tick. The plant waits "
+                       'for one only at t = k * orbit_state_period_s and predicts the orbit by '
+                       "two-body motion between; a whole multiple of the clock step and of this "
+                       "plant's lockstep_period_s")
+    try:
+        period_ns = clock_core.period_ns_from_seconds(value)
+    except clock_core.ConfigError as exc:
+        raise ParameterError(name, str(exc).split(': ', 1)[1]) from None
+    if period_ns > 0 and source != 'orbit_state':
+        raise ParameterError(name, 'needs orbit_source = orbit_state')
+    constants = lockstep.string('orbit_constants', params.get(
+        node, 'orbit_constants', 'standard',
+        'Earth constant set (as the orbit plant\'s constants) whose mu predicts the orbit between '
+        'orbit states (orbit_state_period_s > 0)'), tuple(CONSTANT_SETS))
+    return period_ns, constants_by_name(constants)
 
 
 class AttitudePlant(Node):
@@ -136,7 +168,8 @@ class AttitudePlant(Node):
         self.config = plant_config(self)
         c = self.config
         self.model = plant.SpacecraftPlant(c['inertia'], c['omega0'], c['q0'], c['orbit'],
-                                           c['step_angle'], c['max_step'])
+                                           c['step_angle'], c['max_step'],
+                                           orbit_mu=c['orbit_constants'].mu)
         self.period_ns = c['control_period_ns']
         self.instruments = instruments.Instruments(c['sensors'], c['seed'], self.period_ns,
                                                    c['duty_off_ns'])
@@ -177,6 +210,7 @@ class AttitudePlant(Node):
         self._applied_pub = self.create_publisher(DipoleCommand, APPLIED_TOPIC, lockstep.DATA_QOS)
         self.create_subscription(DipoleCommand, COMMAND_TOPIC, self._on_command, lockstep.DATA_QOS)
         self.participant = lockstep.LockstepParticipant(self, self._on_tick)
+        self.orbit_period_ns = self._orbit_period_ns()
         o = c['orbit']
         self.get_logger().info(
             f'attitude plant: r = {o.radius_m:.1f} m, T = {o.period_s:.3f} s, '
@@ -206,7 +240,7 @@ class AttitudePlant(Node):
             orbit = self._orbits.pop(t_ns, None)
             if orbit is None:
                 return False
-            self.model.orbit_sample = (t_ns / lockstep.NS_PER_S, *orbit)
+            self.model.set_orbit_sample(t_ns, *orbit)
         self.model.start(t_ns)
         self._start_ns = None
         self._publish()
@@ -217,7 +251,8 @@ class AttitudePlant(Node):
 
     def _try_step(self) -> bool:
         """Step to the parked tick if its command is here (or none is due at the state's time)."""
-        if self.orbit_mode and self._parked_ns not in self._orbits:
+        if self.orbit_mode and self._orbit_due(self._parked_ns) and \
+                self._parked_ns not in self._orbits:
             return False
         command = self._command
         if command is not None and command[0] == self.model.t_ns:
@@ -229,10 +264,13 @@ class AttitudePlant(Node):
 
     def _step(self) -> None:
         if self.orbit_mode:
-            orbit = self._orbits.pop(self._parked_ns, None)
-            if orbit is None:        # paced/fast mode without the orbit state: keep the arc's start
-                orbit = self._extrapolated_orbit(self._parked_ns)
-            self.model.advance(self._parked_ns, self.held, orbit_end=orbit)
+            due = self._orbit_due(self._parked_ns)
+            orbit = self._orbits.pop(self._parked_ns, None) if due else None
+            if due and orbit is None:
+                self._warn_no_orbit(self._parked_ns)
+            self._check_skipped_orbit_state(self._parked_ns)
+            # None (no orbit state at this tick): the two-body prediction from the last one
+            self.model.advance_on_orbit(self._parked_ns, self.held, measured=orbit)
             self._orbits = {t: o for t, o in self._orbits.items() if t > self.model.t_ns}
         else:
             for _, end, on in self.instruments.segments(self.model.t_ns, self._parked_ns):
@@ -247,18 +285,35 @@ class AttitudePlant(Node):
             'holding the previous one (not in lockstep?)', once=True)
         self._step()
 
-    def _extrapolated_orbit(self, t_ns: int):
-        """(r, v) at t_ns by rotating the last sample in its orbit plane (no orbit state came)."""
-        t0, r, v = self.model.orbit_sample
+    def _orbit_period_ns(self) -> int:
+        """orbit_state_period_s, checked against this plant's own lockstep period (a whole
+        multiple: the orbit states must fall on ticks the plant works on)."""
+        period, own = self.config['orbit_state_period_ns'], self.participant.period_ns
+        if period > 0 and own > 0 and period % own:
+            raise ParameterError('orbit_state_period_s', f'must be a whole multiple of this '
+                                 f'plant\'s lockstep_period_s ({lockstep.format_time(own)} s), '
+                                 f'got {lockstep.format_time(period)} s')
+        return period
+
+    def _orbit_due(self, t_ns: int) -> bool:
+        """True at the ticks the orbit plant publishes an orbit state (the plant waits for it)."""
+        return self.orbit_period_ns <= 0 or t_ns % self.orbit_period_ns == 0
+
+    def _check_skipped_orbit_state(self, t_ns: int) -> None:
+        """An orbit-state instant strictly inside the step is never waited for: say so."""
+        period = self.orbit_period_ns
+        instant = (self.model.t_ns // period + 1) * period if period > 0 else t_ns
+        if instant < t_ns:
+            self.get_logger().error(
+                f'orbit state instant t={lockstep.format_time(instant)} s falls inside the step '
+                f'{lockstep.format_time(self.model.t_ns)} -> {lockstep.format_time(t_ns)} s: '
+                'orbit_state_period_s must be a whole multiple of the clock step; predicting the '
+                'orbit across it', once=True)
+
+    def _warn_no_orbit(self, t_ns: int) -> None:
         self.get_logger().warn('no orbit state for t=' + lockstep.format_time(t_ns) + ' s before '
-                               'the next tick; extrapolating on a circle (not in lockstep?)',
+                               'the next tick; predicting it by two-body motion (not in lockstep?)',
                                once=True)
-        rate = float(np.linalg.norm(np.cross(r, v)) / np.dot(r, r))
-        angle = rate * (t_ns / lockstep.NS_PER_S - t0)
-        r_hat, t_hat = r / np.linalg.norm(r), v / np.linalg.norm(v)
-        radius, speed = float(np.linalg.norm(r)), float(np.linalg.norm(v))
-        return (radius * (np.cos(angle) * r_hat + np.sin(angle) * t_hat),
-                speed * (-np.sin(angle) * r_hat + np.cos(angle) * t_hat))
 
     def _on_orbit(self, msg) -> None:
         stamp = lockstep.stamp_to_ns(msg.header.stamp)

@@ -13,7 +13,8 @@ simulation to round-off. SI units; frames as in :mod:`gnc_core.attitude.field`.
   the numpy composition for one spacecraft; the two plants agree to round-off, a test), and the
   orbit either the circular orbit of an :class:`OrbitConfig` (Eq. (5)) or sampled orbit states
   (r, v) in ECI from an orbit plant, joined by the cubic Hermite arc (:func:`hermite`,
-  :func:`orbit_field`).
+  :func:`orbit_field`); between samples further apart than a tick, the states at the ticks are
+  predicted from the last sample by two-body motion (:meth:`SpacecraftPlant.advance_on_orbit`).
 """
 
 from __future__ import annotations
@@ -23,6 +24,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from ..orbit.constants import STANDARD
+from ..orbit.kepler import kepler_propagate
 from . import field as geomag
 from . import igrf as igrf_field
 from . import quaternion as quat
@@ -205,10 +208,13 @@ class SpacecraftPlant:
     Eq. (5) of ``orbit`` unless ``orbit_sample`` (t [s], r_eci [m], v_eci [m/s]) at ``t_ns`` is set
     and :meth:`advance` gets ``orbit_end``: then the field is the same Earth-fixed dipole at the
     ECI positions of the Hermite arc between the two samples (:func:`orbit_field`).
+    An orbit plant that publishes less often than the ticks: :meth:`set_orbit_sample` at the
+    start, then :meth:`advance_on_orbit` (its sample at a tick where there is one, else the
+    two-body prediction from the last sample with ``orbit_mu`` [m^3/s^2]).
     """
 
     def __init__(self, inertia, omega0, q0, orbit: OrbitConfig, step_angle: float = 0.1,
-                 max_step: float = 5.0) -> None:
+                 max_step: float = 5.0, orbit_mu: float = STANDARD.mu) -> None:
         self.inertia = inertia_tensor(np.asarray(inertia, dtype=float).reshape(-1))
         self.inertia_inverse = np.linalg.inv(self.inertia)
         omega = np.asarray(omega0, dtype=float)
@@ -226,6 +232,10 @@ class SpacecraftPlant:
         self.substeps_taken = 0
         # orbit from an orbit plant: (t [s], r_eci [m], v_eci [m/s]) at self.t_ns, else None
         self.orbit_sample: tuple[float, np.ndarray, np.ndarray] | None = None
+        # the last state an orbit plant published (t [s], r_eci [m], v_eci [m/s]): the start of
+        # the two-body prediction between its samples
+        self.orbit_measured: tuple[float, np.ndarray, np.ndarray] | None = None
+        self.orbit_mu = float(orbit_mu)
 
     # -- outputs -------------------------------------------------------------------------------
     def field_body(self, t_s: float, state: np.ndarray | None = None) -> np.ndarray:
@@ -256,6 +266,29 @@ class SpacecraftPlant:
 
     def start(self, t_ns: int) -> None:
         self.t_ns = int(t_ns)
+
+    def set_orbit_sample(self, t_ns: int, position_eci, velocity_eci) -> None:
+        """An orbit plant's state (m, m/s, ECI) at t_ns = self.t_ns (the start)."""
+        sample = (t_ns / NS_PER_S, np.asarray(position_eci, dtype=float),
+                  np.asarray(velocity_eci, dtype=float))
+        self.orbit_sample = self.orbit_measured = sample
+
+    def predict_orbit(self, t_ns: int) -> tuple[np.ndarray, np.ndarray]:
+        """(r, v) (m, m/s, ECI) at t_ns by two-body (Kepler) motion from the last orbit-plant
+        sample. Its error is the neglected J2 (and any other force) acceleration a: about a dt^2 / 2,
+        with a = 0.011-0.022 m/s^2 at 650 km: 5-11 mm after 1 s."""
+        t0, r, v = self.orbit_measured
+        rv = kepler_propagate(np.concatenate([r, v]), t_ns / NS_PER_S - t0, self.orbit_mu)
+        return rv[:3], rv[3:]
+
+    def advance_on_orbit(self, t_ns: int, dipole, measured=None) -> None:
+        """:meth:`advance` to t_ns with the orbit from an orbit plant: ``measured`` (r, v) is its
+        state at t_ns if it published one there; else the state at t_ns is the two-body
+        prediction from its last one. Between the tick states, the Hermite arc as always."""
+        end = self.predict_orbit(t_ns) if measured is None else measured
+        self.advance(t_ns, dipole, orbit_end=end)
+        if measured is not None:
+            self.orbit_measured = self.orbit_sample
 
     def advance(self, t_ns: int, dipole, orbit_end=None) -> None:
         """Integrate from self.t_ns to t_ns (integer ns) with the dipole held (A m^2, body).
