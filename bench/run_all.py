@@ -3,7 +3,7 @@
     ./gnc bench [--quick]
 
 ``--quick`` runs fewer repetitions (a smoke test of the benchmarks themselves). Figures and what
-they mean: docs/clock-protocol.md (lockstep), docs/detumbling-results.md (detumbling Monte Carlo,
+they mean: docs/clock-protocol.md (lockstep, participant periods), docs/detumbling-results.md (detumbling Monte Carlo,
 case B through the graph), the README (GA solve time per horizon, the rendezvous through the graph).
 """
 
@@ -19,6 +19,7 @@ import detumble_graph  # noqa: E402  (bench/detumble_graph.py)
 import detumble_mc  # noqa: E402  (bench/detumble_mc.py)
 import ga_solve  # noqa: E402  (bench/ga_solve.py)
 import lockstep  # noqa: E402  (bench/lockstep.py, next to this file)
+import periods  # noqa: E402  (bench/periods.py)
 import rendezvous  # noqa: E402  (bench/rendezvous.py)
 
 
@@ -31,6 +32,12 @@ def main(argv: list[str] | None = None) -> int:
         lockstep.run(repeats=1, ticks=1000, round_trips=1000)
     else:
         lockstep.run(repeats=5, ticks=3000, round_trips=3000, variants=True)
+    print('== participant periods: 0.2 s pair + 1 s orbit plant, due every tick vs at its period '
+          '(bench/periods.py)', flush=True)
+    if args.quick:
+        periods.run(repeats=1, ticks=500)
+    else:
+        periods.run(repeats=5, ticks=3000)
     print('== detumbling Monte Carlo: 1000 case-B-like cases x 10 orbits, one gain (bench/detumble_mc.py)',
           flush=True)
     if args.quick:
