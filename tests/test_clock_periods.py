@@ -162,6 +162,8 @@ def test_the_static_period_check_names_the_parameter(period_s, start_s, words):
     with pytest.raises(ConfigError) as info:
         core.check_period('orbit_plant', period_s, config)
     assert info.value.parameter == 'lockstep_period_s' and words in str(info.value)
+    assert str(info.value).startswith("parameter 'lockstep_period_s': ")
+    assert str(info.value).endswith("(participant 'orbit_plant')")
 
 
 def test_good_periods_pass_the_static_check():

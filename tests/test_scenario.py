@@ -135,6 +135,11 @@ BAD = [
      "scenario.nodes.recorder: 'recorder' is reserved"),
     (lambda d: (_drop('scenario', 'nodes', 'sim_clock')(d), _drop('sim_clock')(d)),
      'scenario.nodes: needs exactly one sim clock'),
+    (_set(0.25, 'plant', 'ros__parameters', 'lockstep_period_s'),
+     "plant.ros__parameters.lockstep_period_s: must be 0 (every tick) or a whole multiple of the "
+     "clock's step_s = 0.100000000 s, got 0.250000000 s"),
+    (_set(-1.0, 'plant', 'ros__parameters', 'lockstep_period_s'),
+     'plant.ros__parameters.lockstep_period_s: must be >= 0'),
 ]
 
 

@@ -242,10 +242,13 @@ def period_problem(period_ns: int, step_ns: int, start_ns: int = 0) -> str | Non
 def check_period(participant: str, period_s: Any, config: 'ClockConfig') -> int:
     """A participant's ``lockstep_period_s`` -> ns, checked against the clock; ConfigError naming
     the parameter and the participant if it is bad (static check, e.g. of a scenario file)."""
-    period_ns = period_ns_from_seconds(period_s)
-    problem = period_problem(period_ns, config.step_ns, config.start_ns)
+    try:
+        period_ns = period_ns_from_seconds(period_s)
+        problem = period_problem(period_ns, config.step_ns, config.start_ns)
+    except ConfigError as exc:
+        problem = str(exc).split(': ', 1)[1]
     if problem:
-        raise ConfigError(PERIOD_PARAMETER, f"of participant '{participant}' {problem}")
+        raise ConfigError(PERIOD_PARAMETER, f"{problem} (participant '{participant}')")
     return period_ns
 
 

@@ -485,7 +485,29 @@ def _clock_spec(nodes: tuple[NodeSpec, ...], sections: dict[str, dict]) -> Clock
     _check_clock_numbers(values, where)
     participants = tuple(values.pop('participants'))
     _check_participants(participants, values['mode'], nodes, sections, where)
+    if values['mode'] == 'lockstep':
+        _check_periods(nodes, sections, values['step_s'], values['start_s'])
     return ClockSpec(node=clock.name, participants=participants, **values)
+
+
+def _check_periods(nodes, sections, step_s: float, start_s: float) -> None:
+    """Each node's ``lockstep_period_s`` (if set) against the clock's step: the clock would
+    refuse it only once that participant's first ack arrives (docs/clock-protocol.md)."""
+    from gnc_sim.clock import core as clock_core
+    step_ns = clock_core.seconds_to_ns('step_s', step_s)
+    start_ns = clock_core.seconds_to_ns('start_s', start_s)
+    for node in nodes:
+        value = sections.get(node.name, {}).get(clock_core.PERIOD_PARAMETER)
+        if value is None:
+            continue
+        key = f'{node.name}.ros__parameters.{clock_core.PERIOD_PARAMETER}'
+        try:
+            problem = clock_core.period_problem(clock_core.period_ns_from_seconds(value),
+                                                step_ns, start_ns)
+        except clock_core.ConfigError as exc:
+            problem = str(exc).split(': ', 1)[1]
+        if problem:
+            raise ScenarioError(f'{key}: {problem}')
 
 
 def _clock_param(params: dict, key: str, kind: type, default: Any, where: str) -> Any:
