@@ -49,6 +49,13 @@ BAD_PARAMETERS = [
     ('field_epoch_utc', {'field_model': 'igrf', 'field_epoch_utc': 'yesterday'}, 'ISO 8601'),
     ('field_model', {'field_model': 'igrf', 'neglect_field_rotation': True},
      'neglect_field_rotation = false'),
+    ('orbit_state_period_s', {'orbit_state_period_s': 1.0}, 'needs orbit_source = orbit_state'),
+    ('orbit_state_period_s', {'orbit_source': 'orbit_state', 'orbit_state_period_s': -1.0},
+     'must be >= 0'),
+    ('orbit_state_period_s', {'orbit_source': 'orbit_state', 'orbit_state_period_s': 1.0,
+                              'lockstep_period_s': 0.4},
+     "must be a whole multiple of this plant's lockstep_period_s (0.400000000 s)"),
+    ('orbit_constants', {'orbit_constants': 'mars'}, 'standard'),
 ]
 
 # sensors and duty cycling (attitude_plant.instruments): a second batch of processes
