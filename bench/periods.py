@@ -5,11 +5,13 @@ The graph: ``sim_clock`` (lockstep, step 0.2 s), the 0.2 s pair ``demo_plant`` a
 ``demo_controller`` (every tick), and ``orbit_plant`` (J2 Cowell truth of servicer and target,
 two OrbitState messages per tick it works on) as the 1 s participant: ``lockstep_period_s`` 0
 (due every tick, as before the periods) or 1.0 (due every fifth tick). Each process is started
-as ``ros2 run`` would, with ``use_sim_time``. The rate is the clock's own count after tick 0.
+as ``ros2 run`` would, with ``use_sim_time``. The rate is the clock's own count after tick 0;
+beside it, the CPU time (user + system, start-up included) each participant process used by the
+end of the run, from /proc: a figure that depends less on the machine's load than the rate.
 
     python bench/periods.py [--repeats 5] [--ticks 3000]
 
-Prints every repetition, the medians and their ratio, and ``uptime`` before and after.
+Prints every repetition, the medians and their ratios, and ``uptime`` before and after.
 """
 
 from __future__ import annotations
@@ -35,8 +37,16 @@ def _executable(package: str, name: str) -> str:
     return str(Path(get_package_prefix(package)) / 'lib' / package / name)
 
 
-def graph_ticks_per_s(env: dict[str, str], ticks: int, slow_period_s: float) -> float:
-    """The 0.2 s pair beside the orbit plant at ``slow_period_s`` (0 = every tick): ticks/s."""
+def _cpu_s(pid: int) -> float:
+    """User + system CPU time [s] of a running process (Linux /proc/<pid>/stat)."""
+    fields = Path(f'/proc/{pid}/stat').read_text().rsplit(')', 1)[1].split()
+    return (int(fields[11]) + int(fields[12])) / os.sysconf('SC_CLK_TCK')
+
+
+def graph_ticks_per_s(env: dict[str, str], ticks: int,
+                      slow_period_s: float) -> tuple[float, dict[str, float]]:
+    """The 0.2 s pair beside the orbit plant at ``slow_period_s`` (0 = every tick): (ticks/s,
+    CPU seconds of each participant process {executable: s})."""
     common = ['--ros-args', '-p', 'use_sim_time:=true']
     nodes = (('gnc_sim', 'demo_plant', ['-p', 'disturbance_torque_std_nm:=1.0e-7']),
              ('gnc_sim', 'demo_controller', []),
@@ -53,6 +63,7 @@ def graph_ticks_per_s(env: dict[str, str], ticks: int, slow_period_s: float) -> 
                     '-p', f'step_s:={STEP_S}', '-p', f'end_s:={end_s}',
                     '-p', 'participants:=[plant,controller,orbit_plant]'],
                 env=env, capture_output=True, text=True, timeout=PROCESS_TIMEOUT_S)
+            cpu = {exe: _cpu_s(proc.pid) for (_, exe, _), proc in zip(nodes, procs)}
         finally:
             _stop(procs)
             for log in logs:
@@ -61,7 +72,7 @@ def graph_ticks_per_s(env: dict[str, str], ticks: int, slow_period_s: float) -> 
     if clock.returncode != 0 or not found:
         raise RuntimeError(f'lockstep run failed (exit {clock.returncode}):\n'
                            f'{clock.stdout}{clock.stderr}')
-    return float(found.group(1))
+    return float(found.group(1)), cpu
 
 
 def run(repeats: int = 5, ticks: int = 3000, out=sys.stdout) -> dict[str, float]:
@@ -70,6 +81,7 @@ def run(repeats: int = 5, ticks: int = 3000, out=sys.stdout) -> dict[str, float]
     plan = [('every participant due every tick', 0.0),
             (f'orbit plant at lockstep_period_s {SLOW_PERIOD_S:g}', SLOW_PERIOD_S)]
     samples: dict[str, list[float]] = {name: [] for name, _ in plan}
+    cpu: dict[str, list[float]] = {name: [] for name, _ in plan}     # the orbit plant's
     print(f'load before: {uptime()}', file=out, flush=True)
     with acquire_domain() as lease:
         env = lease.env(dict(os.environ))
@@ -77,16 +89,23 @@ def run(repeats: int = 5, ticks: int = 3000, out=sys.stdout) -> dict[str, float]
               '(clock, demo plant + controller every tick, orbit plant)', file=out, flush=True)
         for rep in range(1, repeats + 1):
             for name, period in plan:
-                value = graph_ticks_per_s(env, ticks, period)
+                value, used = graph_ticks_per_s(env, ticks, period)
                 samples[name].append(value)
-                print(f'  [{rep}/{repeats}] {name}: {value:.0f} ticks/s', file=out, flush=True)
+                cpu[name].append(used['orbit_plant'])
+                shown = ', '.join(f'{exe} {s:.2f}' for exe, s in used.items())
+                print(f'  [{rep}/{repeats}] {name}: {value:.0f} ticks/s; CPU [s]: {shown}',
+                      file=out, flush=True)
     print(f'load after:  {uptime()}', file=out, flush=True)
     medians = {name: statistics.median(values) for name, values in samples.items()}
     print('medians:', file=out)
     for name, value in medians.items():
         print(f'  {name:44s} {value:8.0f} ticks/s', file=out)
     every, periodic = (medians[name] for name, _ in plan)
-    print(f'with periods / every tick: {periodic / every:.2f}x', file=out, flush=True)
+    print(f'with periods / every tick: {periodic / every:.2f}x', file=out)
+    cpu_every, cpu_periodic = (statistics.median(cpu[name]) for name, _ in plan)
+    print(f'orbit plant CPU per run (median, start-up included): {cpu_every:.2f} s every tick, '
+          f'{cpu_periodic:.2f} s with periods; {(cpu_every - cpu_periodic) / ticks * 1e6:.0f} us '
+          'saved per tick', file=out, flush=True)
     return medians
 
 
