@@ -13,6 +13,7 @@ import pytest
 from gnc_core.attitude import field as geomag
 from gnc_core.attitude.plant import EARTH_RADIUS_M, OrbitConfig, SpacecraftPlant
 from gnc_core.orbit import cowell, kepler
+from gnc_core.orbit import elements as el
 from gnc_core.orbit.constants import STANDARD, EarthConstants
 
 NS = 1_000_000_000
@@ -23,7 +24,6 @@ RADIUS = EARTH_RADIUS_M + 650.0e3
 def leo_state(eccentricity: float = 0.0) -> np.ndarray:
     """A 650 km perigee orbit at i = 65 deg, away from the node (ECI, m and m/s)."""
     a = RADIUS / (1.0 - eccentricity)
-    from gnc_core.orbit import elements as el
     return el.classical_to_cartesian(np.array([a, eccentricity, np.radians(65.0), 0.3, 0.7, 1.1]),
                                      STANDARD.mu)
 
