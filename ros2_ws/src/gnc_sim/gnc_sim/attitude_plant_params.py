@@ -83,6 +83,7 @@ def plant_config(node) -> dict:
                        "Topic of the orbit plant's gnc_msgs/OrbitState (orbit_source = orbit_state)")
     spacecraft = params.get(node, 'spacecraft', 'servicer',
                             'Spacecraft name expected in the OrbitState messages')
+    orbit_period_ns, constants = _orbit_sampling(node, source)
     for name, value in (('orbit_state_topic', topic), ('spacecraft', spacecraft)):
         if not isinstance(value, str) or not value:
             raise ParameterError(name, f'must be a non-empty string, got {value!r}')
@@ -95,7 +96,33 @@ def plant_config(node) -> dict:
     return dict(inertia=inertia, omega0=np.array(omega0), q0=np.array(q_raw), orbit=orbit,
                 max_dipole=limit, saturation=mode, control_period_ns=period_ns,
                 step_angle=step_angle, max_step=max_step, orbit_source=source,
-                orbit_state_topic=topic, spacecraft=spacecraft, **sensing)
+                orbit_state_topic=topic, spacecraft=spacecraft,
+                orbit_state_period_ns=orbit_period_ns, orbit_constants=constants, **sensing)
+
+
+def _orbit_sampling(node, source: str):
+    """``orbit_state_period_s`` (integer ns, 0 = every tick) and ``orbit_constants`` (the Earth
+    constant set whose mu predicts the orbit between orbit states)."""
+    from gnc_core.orbit.constants import CONSTANT_SETS, constants_by_name
+    from gnc_sim.clock import core as clock_core
+    name = 'orbit_state_period_s'
+    value = params.get(node, name, 0.0,
+                       'orbit_source = orbit_state: sim time between the orbit states the orbit '
+                       "plant publishes [s] (its lockstep_period_s); 0 = every tick. The plant waits "
+                       'for one only at t = k * orbit_state_period_s and predicts the orbit by '
+                       "two-body motion between; a whole multiple of the clock step and of this "
+                       "plant's lockstep_period_s")
+    try:
+        period_ns = clock_core.period_ns_from_seconds(value)
+    except clock_core.ConfigError as exc:
+        raise ParameterError(name, str(exc).split(': ', 1)[1]) from None
+    if period_ns > 0 and source != 'orbit_state':
+        raise ParameterError(name, 'needs orbit_source = orbit_state')
+    constants = lockstep.string('orbit_constants', params.get(
+        node, 'orbit_constants', 'standard',
+        'Earth constant set (as the orbit plant\'s constants) whose mu predicts the orbit between '
+        'orbit states (orbit_state_period_s > 0)'), tuple(CONSTANT_SETS))
+    return period_ns, constants_by_name(constants)
 
 
 def declare_instruments(node, control_period_ns: int) -> dict:
