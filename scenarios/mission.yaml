@@ -52,6 +52,7 @@ sim_clock:
 
 orbit_plant:
   ros__parameters:
+    lockstep_period_s: 1.0               # the orbit loop: 1 s (the clock does not wait for it in between)
     spacecraft: [servicer, target]
     truth_model: cowell
     constants: standard
@@ -79,6 +80,8 @@ attitude_plant:
       control_period_s: 0.2
     orbit_source: orbit_state            # the field at the orbit plant's servicer position
     orbit_state_topic: /servicer/orbit_state
+    orbit_state_period_s: 1.0            # the orbit plant's period; two-body prediction in between
+    orbit_constants: standard
     initial_rate_radps: [0.604, -0.760, -0.384]        # case B: |omega0| = 1.04 rad/s
     initial_quaternion: [-0.062, 0.925, -0.007, 0.375]
     step_angle_rad: 0.1
@@ -93,11 +96,13 @@ detumble_ctrl:
 
 mission_manager:
   ros__parameters:
+    lockstep_period_s: 1.0               # decides on the attitude state of every 1 s tick
     rate_threshold_radps: 0.001          # "rates under control": |omega| below this ...
     dwell_s: 300.0                       # ... for this long
 
 guidance:
   ros__parameters:
+    lockstep_period_s: 1.0               # the orbit loop
     process_model: first_order
     constants: standard
     burn_duration_s: 30.0

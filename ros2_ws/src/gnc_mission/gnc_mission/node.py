@@ -126,8 +126,11 @@ class MissionManager(Node):
         msg.sequence = change.sequence
         msg.body_rate_radps = change.body_rate_radps
         self._phase_pub.publish(msg)
-        log = self.get_logger().error if change.phase == phases.FAILED else self.get_logger().info
-        log(f'phase {change.name} at t={lockstep.format_time(change.t_ns)} s: {change.reason}')
+        text = f'phase {change.name} at t={lockstep.format_time(change.t_ns)} s: {change.reason}'
+        if change.phase == phases.FAILED:     # (rclpy refuses two severities from one call site)
+            self.get_logger().error(text)
+        else:
+            self.get_logger().info(text)
 
 
 NODE_CLASS = MissionManager
