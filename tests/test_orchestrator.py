@@ -58,9 +58,16 @@ def csv_rows(path: Path) -> int:
     return len(path.read_text().splitlines()) - 1
 
 
-def test_gnc_run_of_the_default_scenario(tmp_path, ros_env):
+def test_the_default_scenario_is_the_mission(ros_env):
+    proc = subprocess.run([sys.executable, '-m', 'gnc_sim.orchestrator', 'check'], env=ros_env,
+                          capture_output=True, text=True, timeout=60)
+    assert proc.returncode == 0, proc.stderr
+    assert proc.stdout.startswith("scenario 'mission' ") and 'is valid' in proc.stdout
+
+
+def test_gnc_run_of_a_scenario_by_name(tmp_path, ros_env):
     out = tmp_path / 'run'
-    proc = subprocess.run([str(REPO / 'gnc'), 'run', '--out', str(out), '--seed', '5'],
+    proc = subprocess.run([str(REPO / 'gnc'), 'run', 'demo', '--out', str(out), '--seed', '5'],
                           env=ros_env, capture_output=True, text=True, timeout=180)
     assert proc.returncode == 0, proc.stderr[-3000:]
     assert proc.stdout.strip().endswith(f"results: {out / 'results.json'}")
@@ -74,6 +81,8 @@ def test_gnc_run_of_the_default_scenario(tmp_path, ros_env):
     assert results['figures'], 'the demo scenario computes figures'
     assert [n['name'] for n in results['nodes']] == ['sim_clock', 'plant', 'controller']
     assert results['nodes'][0]['exit_code'] == 0
+    assert all(n['cpu_s'] > 0 for n in results['nodes']) and results['orchestrator_cpu_s'] > 0
+    assert 'final_rate_radps = ' in proc.stderr            # the key figures follow "run ok"
     for topic, name in TOPICS.items():
         assert results['records'][topic]['csv'] == name
         assert csv_rows(out / name) == results['records'][topic]['rows'] == 601

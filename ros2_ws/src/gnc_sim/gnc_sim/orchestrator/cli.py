@@ -13,6 +13,7 @@ from .rundir import RunDirError
 from .scenario import ScenarioError, load_scenario, scenarios_dir
 
 USAGE_ERROR = 2
+DEFAULT_SCENARIO = 'mission'   # the main job: detumble, online-designed rendezvous, hold
 
 
 def parser() -> argparse.ArgumentParser:
@@ -22,8 +23,8 @@ def parser() -> argparse.ArgumentParser:
     run = verbs.add_parser('run', help='run a scenario', description='Run a scenario: each node '
                            'as its own process (as ros2 run starts it), in a ROS domain of its '
                            'own; writes results.json, one CSV per recorded topic and the logs.')
-    run.add_argument('scenario', nargs='?', default='demo',
-                     help='scenario name (scenarios/<name>.yaml) or path (default: demo)')
+    run.add_argument('scenario', nargs='?', default=DEFAULT_SCENARIO,
+                     help=f'scenario name (scenarios/<name>.yaml) or path (default: {DEFAULT_SCENARIO})')
     run.add_argument('--out', metavar='DIR', help='output folder, must not exist or be empty '
                      '(default: runs/<scenario>-<UTC timestamp>)')
     run.add_argument('--seed', type=int, metavar='N', help="seed for every node's random "
@@ -33,7 +34,7 @@ def parser() -> argparse.ArgumentParser:
     run.add_argument('--no-progress', action='store_true', help='no progress lines on stderr')
     _add_set_option(run)
     check = verbs.add_parser('check', help='validate a scenario without starting anything')
-    check.add_argument('scenario', nargs='?', default='demo')
+    check.add_argument('scenario', nargs='?', default=DEFAULT_SCENARIO)
     _add_set_option(check)
     check.add_argument('--in-process', action='store_true',
                        help='also check that every node can be built in-process')

@@ -39,6 +39,12 @@ class ProcessHost:
                                                rundir.log_path(self.out, name), self.env)
         return None
 
+    def sample_cpu(self) -> None:
+        """Each node process's CPU time so far (results.json: nodes[].cpu_s)."""
+        for proc in self.procs.values():
+            if proc.returncode is None:
+                proc.sample_cpu()
+
     def spin_once(self, timeout_s: float) -> None:
         self.executor.spin_once(timeout_sec=timeout_s)
 
@@ -77,6 +83,6 @@ class ProcessHost:
             records.append(NodeRecord(
                 name=spec.name, package=spec.package, executable=spec.executable,
                 pid=proc.pid if proc else None, exit_code=proc.returncode if proc else None,
-                stopped_by_orchestrator=bool(proc and proc.stopping),
+                stopped_by_orchestrator=bool(proc and proc.stopping), cpu_s=proc.cpu_s if proc else None,
                 log=str(rundir.log_path(self.out, spec.name).relative_to(self.out))))
         return records

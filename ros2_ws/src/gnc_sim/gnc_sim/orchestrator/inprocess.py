@@ -101,6 +101,9 @@ class InProcessHost:
         self._exits.append((name, what, 1))
         return Outcome(False, name, f"node '{name}' {what}", supervise.NODE_EXIT, name)
 
+    def sample_cpu(self) -> None:
+        """Nothing per node: every node shares this process (results.json: orchestrator_cpu_s)."""
+
     def spin_once(self, timeout_s: float) -> None:
         try:
             self.executor.spin_once(timeout_sec=timeout_s)

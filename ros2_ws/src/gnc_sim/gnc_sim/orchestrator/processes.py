@@ -40,6 +40,7 @@ class NodeProcess:
     started_monotonic: float
     stopping: bool = False
     exit_monotonic: float | None = None
+    cpu_s: float | None = None          # user + system CPU seconds, as last sampled (sample_cpu)
 
     @property
     def pid(self) -> int:
@@ -55,6 +56,14 @@ class NodeProcess:
     def running(self) -> bool:
         return self.returncode is None
 
+    def sample_cpu(self) -> None:
+        """Read the process's CPU time so far from /proc (kept once it has exited: the last sample)."""
+        try:
+            fields = Path(f'/proc/{self.popen.pid}/stat').read_text().rsplit(')', 1)[1].split()
+        except (OSError, IndexError):
+            return
+        self.cpu_s = (int(fields[11]) + int(fields[12])) / _CLOCK_TICKS
+
     def signal(self, signum: int) -> None:
         """Send ``signum`` to the node's whole process group (a no-op once it has exited)."""
         if self.running():
@@ -62,6 +71,9 @@ class NodeProcess:
                 os.killpg(self.popen.pid, signum)
             except ProcessLookupError:
                 pass
+
+
+_CLOCK_TICKS = os.sysconf('SC_CLK_TCK')
 
 
 def start(spec: NodeSpec, params_file: Path, log_file: Path, env: dict[str, str]) -> NodeProcess:

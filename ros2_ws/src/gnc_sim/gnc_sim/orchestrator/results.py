@@ -26,6 +26,7 @@ class NodeRecord:
     exit_code: int | None = None
     stopped_by_orchestrator: bool = False
     log: str = ''
+    cpu_s: float | None = None      # CPU seconds of its process (multi-process runs; sampled every flush)
 
     def as_dict(self) -> dict[str, Any]:
         return dict(self.__dict__)
@@ -45,6 +46,7 @@ class RunFacts:
     ticks: int = 0
     ticking_wall_s: float | None = None   # from the first tick to the last [s]
     phases_s: dict[str, float | None] = field(default_factory=dict)
+    orchestrator_cpu_s: float | None = None   # CPU seconds of the orchestrator process (recorder; every node when in-process)
     nodes: list[NodeRecord] = field(default_factory=list)
     records: dict[str, dict[str, Any]] = field(default_factory=dict)
     figures: dict[str, Any] = field(default_factory=dict)
@@ -76,6 +78,7 @@ def build(scenario: Scenario, facts: RunFacts, outcome: Outcome, exit_code: int)
         'finished_utc': iso_utc(facts.finished_utc),
         'wall_time_s': round(facts.wall_time_s, 6),
         'phases_s': {k: None if v is None else round(v, 6) for k, v in facts.phases_s.items()},
+        'orchestrator_cpu_s': facts.orchestrator_cpu_s,
         'sim_time_s': facts.sim_time_s,
         'start_s': clock.start_s,
         'end_s': clock.end_s,

@@ -12,6 +12,7 @@ from __future__ import annotations
 import contextlib
 import datetime as dt
 import os
+import resource
 import signal
 import sys
 import threading
@@ -354,6 +355,7 @@ class _Run:
             self.progress.update(_sim_s(recorder), _ticks(recorder), now)
             if now >= next_flush:
                 recorder.flush()
+                host.sample_cpu()
                 next_flush = now + FLUSH_INTERVAL_S
             outcome = supervise.verdict(self._observe(recorder, host, now))
             if outcome is not None:
@@ -411,6 +413,8 @@ class _Run:
         facts.finished_utc = dt.datetime.now(dt.timezone.utc)
         facts.wall_time_s = time.monotonic() - self.started_monotonic
         facts.phases_s = self._phases(recorder)
+        usage = resource.getrusage(resource.RUSAGE_SELF)
+        facts.orchestrator_cpu_s = usage.ru_utime + usage.ru_stime
         if recorder is not None:
             self._tick_facts(recorder)
             facts.records = {t: {'type': recorder.types[t], 'csv': s.path.relative_to(self.out).as_posix(),
