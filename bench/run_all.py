@@ -4,7 +4,8 @@
 
 ``--quick`` runs fewer repetitions (a smoke test of the benchmarks themselves). Figures and what
 they mean: docs/clock-protocol.md (lockstep, participant periods), docs/detumbling-results.md (detumbling Monte Carlo,
-case B through the graph), the README (GA solve time per horizon, the rendezvous through the graph).
+case B through the graph), the README (GA solve time per horizon, the rendezvous through the graph,
+the mission through the graph: docs/mission-results.md).
 """
 
 from __future__ import annotations
@@ -19,6 +20,7 @@ import detumble_graph  # noqa: E402  (bench/detumble_graph.py)
 import detumble_mc  # noqa: E402  (bench/detumble_mc.py)
 import ga_solve  # noqa: E402  (bench/ga_solve.py)
 import lockstep  # noqa: E402  (bench/lockstep.py, next to this file)
+import mission  # noqa: E402  (bench/mission.py)
 import periods  # noqa: E402  (bench/periods.py)
 import rendezvous  # noqa: E402  (bench/rendezvous.py)
 
@@ -55,6 +57,9 @@ def main(argv: list[str] | None = None) -> int:
     print('== the rendezvous scenario through the graph, multi-process and in-process (bench/rendezvous.py)',
           flush=True)
     rendezvous.run(repeats=1 if args.quick else 3)
+    print('== the mission through the graph, multi-process and in-process, beside its halves (bench/mission.py)',
+          flush=True)
+    mission.run(repeats=1, end_s=300.0 if args.quick else None)
     return 0
 
 
