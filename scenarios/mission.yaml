@@ -129,4 +129,6 @@ guidance:
     hold: {period_s: 300.0, offset_rtn_m: [0.0, 0.0, 0.0], radius_m: 100.0}
     state_timeout_s: 20.0
     decision_lead_s: 1.0
-    midcourse_corrections: 2
+    midcourse_corrections: 4             # the last horizon here is ~5,700 s (rendezvous-best: ~2,900 s): with 2
+                                         # re-solves the last is 1,600 s before t_N and the arrival misses by 246 m,
+                                         # with 4: 40 m (+60 m/s), with 6: 36 m (+78 m/s) (docs/mission-results.md)
