@@ -1,24 +1,36 @@
-"""The recorder: a participant in the orchestrator's process that writes one CSV per topic.
+"""The recorder: a participant in the orchestrator's process that writes the bags and the CSVs.
 
-``CsvSink`` is the ROS-free part (rows -> file). ``Recorder`` is the thin ROS shell: a node named
-``recorder`` that subscribes reliably to every recorded topic and to ``/clock/status``, and takes
-part in lockstep (so the clock cannot outrun it) or, in paced and fast mode, just counts ticks.
+``CsvSink`` is the ROS-free part (rows -> file); ``bag.Bag`` writes the rosbag2 bags. ``Recorder``
+is the thin ROS shell: a node named ``recorder`` that takes every recorded or bagged topic as
+serialized CDR bytes (raw subscriptions), writes those bytes unchanged into its bag and, for a topic
+in ``scenario.record``, deserializes them once for the CSV row. It also subscribes to
+``/clock/status`` and takes part in lockstep (so the clock cannot outrun it) or, in paced and fast
+mode, just counts ticks.
 """
 
 from __future__ import annotations
 
 import csv
 import time
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Any, Callable
 
 from gnc_sim import msgconv
 
-from .scenario import RecordSpec
+from . import bag as bag_mod
+from .scenario import WALL_DIR, RecordSpec
 
 # Reader history per recorded topic. Lockstep keeps the recorder within a tick or two of the
 # clock, so this depth is never reached; it only absorbs bursts in paced and fast mode.
 RECORD_DEPTH = 1000
+MAIN_BAG, WALL_BAG = 'bag', 'wall'     # the reproducible bag (<run>/bag), the wall one (<run>/wall/bag)
+CLOCK_TOPIC = '/clock'
+# Topics of the graph whose messages depend on wall timing, so they go to the wall bag: the
+# clock's periodic status and the acknowledgements (repeated when a tick is resent), the nodes'
+# log (wall-clock text and timing) and parameter events (sent at start-up, before or after the
+# recorder joined).
+WALL_TOPICS = frozenset({'/clock/status', '/clock/ack', '/rosout', '/parameter_events'})
 
 
 class CsvSink:
@@ -58,6 +70,22 @@ def read_csv(path: Path) -> list[dict[str, str]]:
         return list(csv.DictReader(handle))
 
 
+@dataclass
+class Route:
+    """Where the messages of one subscribed topic go: a CSV (a ``scenario.record`` topic) and/or
+    a bag channel. ``stamped``: the log time is the message's leading stamp (bag.stamped)."""
+
+    topic: str
+    type_name: str
+    msg_type: Any
+    sink: CsvSink | None
+    bag: str | None
+    channel: bag_mod.Channel | None
+    stamped: bool
+    late: bool = False
+    last_ns: int | None = None
+
+
 class Recorder:
     """ROS side of the recording; owns its node. Call ``subscribe`` once topic types are known."""
 
@@ -67,6 +95,8 @@ class Recorder:
                          cli_args=['--ros-args', '--params-file', str(params_file)])
         self.run_dir = run_dir
         self.sinks: dict[str, CsvSink] = {}
+        self.routes: dict[str, Route] = {}
+        self.bags: dict[str, bag_mod.Bag] = {}
         self.types: dict[str, str] = {}
         self.durability: dict[str, str] = {}
         self.incompatible: set[str] = set()
@@ -127,29 +157,67 @@ class Recorder:
         return [(p.topic_type, p.qos_profile.durability == DurabilityPolicy.TRANSIENT_LOCAL)
                 for p in self.node.get_publishers_info_by_topic(topic)]
 
-    def subscribe(self, spec: RecordSpec, type_name: str, durable: bool) -> None:
-        """Record ``spec.topic`` (message type ``type_name``) into its CSV.
+    def graph_topics(self) -> list[tuple[str, str]]:
+        """(topic, type) of every topic with publishers and one type, sorted by name (hidden
+        topics, as ``ros2 bag record -a`` leaves them out, are left out)."""
+        found = []
+        for topic, _types in sorted(self.node.get_topic_names_and_types()):
+            if any(part.startswith('_') for part in topic.split('/')):
+                continue
+            types = {p.topic_type for p in self.node.get_publishers_info_by_topic(topic)}
+            if len(types) == 1:
+                found.append((topic, types.pop()))
+        return found
 
-        Reliable and deep; ``durable`` (transient-local, to be chosen when every publisher
-        offers it) delivers what was published before the two ends had matched.
+    def subscribe(self, topic: str, type_name: str, durable: bool,
+                  record: RecordSpec | None = None, bag: str | None = None,
+                  late: bool = False) -> None:
+        """Take ``topic`` (message type ``type_name``) as CDR bytes: into its CSV when ``record``
+        is given, into bag ``bag`` (MAIN_BAG, WALL_BAG) unless None.
+
+        Reliable and deep (best effort when a publisher offers only that, so it still connects);
+        ``durable`` (transient-local, to be chosen when every publisher offers it) delivers what
+        was published before the two ends had matched.
         """
         from rclpy.event_handler import SubscriptionEventCallbacks
         from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
         msg_type = msgconv.import_message_type(type_name)
+        offered = [p.qos_profile for p in self.node.get_publishers_info_by_topic(topic)]
+        sink = self._sink(record) if record is not None else None
+        channel = self._channel(bag, topic, type_name, offered) if bag else None
+        route = Route(topic, type_name, msg_type, sink, bag, channel,
+                      bag_mod.stamped(type_name), late)
+        self.routes[topic] = route
+        self.types[topic] = type_name
+        self.durability[topic] = 'transient_local' if durable else 'volatile'
+        self.matched[topic] = 0
+        best_effort = any(p.reliability == ReliabilityPolicy.BEST_EFFORT for p in offered)
+        qos = QoSProfile(depth=RECORD_DEPTH,
+                         reliability=ReliabilityPolicy.BEST_EFFORT if best_effort
+                         else ReliabilityPolicy.RELIABLE,
+                         durability=DurabilityPolicy.TRANSIENT_LOCAL if durable
+                         else DurabilityPolicy.VOLATILE)
+        events = SubscriptionEventCallbacks(matched=self._on_matched(topic),
+                                            incompatible_qos=self._on_incompatible(topic))
+        self._subscriptions.append(self.node.create_subscription(
+            msg_type, topic, self._on_message(route), qos, event_callbacks=events, raw=True))
+
+    def _sink(self, spec: RecordSpec) -> CsvSink:
         path = self.run_dir / spec.csv_name
         path.parent.mkdir(exist_ok=True)
         sink = CsvSink(path)
         self.sinks[spec.topic] = sink
-        self.types[spec.topic] = type_name
-        self.durability[spec.topic] = 'transient_local' if durable else 'volatile'
-        self.matched[spec.topic] = 0
-        qos = QoSProfile(depth=RECORD_DEPTH, reliability=ReliabilityPolicy.RELIABLE,
-                         durability=DurabilityPolicy.TRANSIENT_LOCAL if durable
-                         else DurabilityPolicy.VOLATILE)
-        events = SubscriptionEventCallbacks(matched=self._on_matched(spec.topic),
-                                            incompatible_qos=self._on_incompatible(spec.topic))
-        self._subscriptions.append(self.node.create_subscription(
-            msg_type, spec.topic, self._on_message(sink), qos, event_callbacks=events))
+        return sink
+
+    def _bag(self, name: str) -> bag_mod.Bag:
+        """The bag ``name``, created on first use (<run>/bag, <run>/wall/bag)."""
+        if name not in self.bags:
+            folder = self.run_dir / 'bag' if name == MAIN_BAG else self.run_dir / WALL_DIR / 'bag'
+            self.bags[name] = bag_mod.Bag(folder)
+        return self.bags[name]
+
+    def _channel(self, name: str, topic: str, type_name: str, offered) -> bag_mod.Channel:
+        return self._bag(name).add_topic(topic, type_name, [bag_mod.qos_dict(q) for q in offered])
 
     def _on_matched(self, topic: str) -> Callable:
         def callback(status) -> None:
@@ -171,23 +239,57 @@ class Recorder:
         notes += [f"recorded topic '{t}': columns {sorted(s.dropped_columns)} appeared after the "
                   'first row and are not in the CSV' for t, s in self.sinks.items()
                   if s.dropped_columns]
+        notes += [f"bagged topic '{r.topic}' appeared after the clock had started: recorded from "
+                  f'then on, in {WALL_DIR}/bag' for r in self.routes.values() if r.late]
         return notes
 
-    def _on_message(self, sink: CsvSink) -> Callable:
-        def callback(msg) -> None:
-            sink.write(msgconv.flatten(msg))
+    def _on_message(self, route: Route) -> Callable:
+        """The callback of one raw subscription: bytes -> bag (unchanged) and CSV row."""
+        from rclpy.serialization import deserialize_message
+
+        def callback(data: bytes) -> None:
+            log_ns = bag_mod.stamp_ns(data) if route.stamped else None
+            if log_ns is None:          # no leading stamp: the sim time at reception
+                log_ns = self.last_tick_ns or 0
+            if route.channel is not None:
+                self._to_bag(route, log_ns, data)
+            if route.sink is not None:
+                route.sink.write(msgconv.flatten(deserialize_message(data, route.msg_type)))
             self.last_message_monotonic = time.monotonic()
         return callback
+
+    def _to_bag(self, route: Route, log_ns: int, data: bytes) -> None:
+        """A repeat of a tick already written (the clock resends a tick whose acknowledgements
+        are late: wall timing) goes to the wall bag, so that the reproducible bag holds each tick
+        once."""
+        if route.topic == CLOCK_TOPIC and route.bag == MAIN_BAG and route.last_ns is not None \
+                and log_ns <= route.last_ns:
+            wall = self._bag(WALL_BAG)
+            channel = wall.channels.get(CLOCK_TOPIC) or wall.add_topic(
+                CLOCK_TOPIC, route.type_name, [])
+            wall.write(channel, log_ns, data)
+            return
+        route.last_ns = log_ns
+        self.bags[route.bag].write(route.channel, log_ns, data)
 
     def records(self) -> dict[str, list[dict[str, Any]]]:
         """{topic: rows} of everything recorded (the ``records`` argument of figures)."""
         return {topic: sink.rows for topic, sink in self.sinks.items()}
 
+    def bag_summaries(self) -> dict[str, dict[str, Any]]:
+        """results.json's ``bags``: {'bag': {...}, 'wall': {...}} (bag.Bag.summary)."""
+        return {name: {**b.summary(self.run_dir), 'reproducible': name == MAIN_BAG}
+                for name, b in sorted(self.bags.items())}
+
     def flush(self) -> None:
         for sink in self.sinks.values():
             sink.flush()
+        for bag in self.bags.values():
+            bag.flush()
 
     def close(self) -> None:
         for sink in self.sinks.values():
             sink.close()
+        for bag in self.bags.values():
+            bag.close()
         self.node.destroy_node()

@@ -47,6 +47,7 @@ class RunFacts:
     phases_s: dict[str, float | None] = field(default_factory=dict)
     nodes: list[NodeRecord] = field(default_factory=list)
     records: dict[str, dict[str, Any]] = field(default_factory=dict)
+    bags: dict[str, dict[str, Any]] = field(default_factory=dict)
     figures: dict[str, Any] = field(default_factory=dict)
     warnings: list[str] = field(default_factory=list)
     log_tail: list[str] = field(default_factory=list)
@@ -84,6 +85,7 @@ def build(scenario: Scenario, facts: RunFacts, outcome: Outcome, exit_code: int)
         'ticks_per_s': None if rate is None else round(rate, 3),
         'nodes': [n.as_dict() for n in facts.nodes],
         'records': facts.records,
+        'bags': facts.bags,
         'figures': facts.figures,
         'summary': key_figures(facts.figures, scenario.summary),
         'warnings': facts.warnings,

@@ -26,7 +26,7 @@ from gnc_sim.domain import DomainLease, acquire_domain
 from . import results as results_mod
 from . import rundir, supervise
 from .progress import Progress
-from .recorder import Recorder
+from .recorder import CLOCK_TOPIC, MAIN_BAG, WALL_BAG, WALL_TOPICS, Recorder
 from .scenario import (RECORDER_NAME, STALL_MARGIN_S, ClockSpec, Scenario, ScenarioError,
                        figures_function, load_scenario)
 from .supervise import Observation, Outcome
@@ -42,6 +42,8 @@ FLUSH_INTERVAL_S = 0.5       # how often the CSVs are flushed [s]
 DRAIN_QUIET_S = 0.3          # after the end, stop once no message came for this long [s]
 DRAIN_MAX_S = 5.0            # longest drain, and wait for the clock to exit [s]
 STATUS_GRACE_S = 1.0         # after the clock exits, wait this long for its last status [s]
+BAG_SETTLE_S = 0.5           # bag: all: start once no new topic appeared for this long [s]
+DISCOVER_INTERVAL_S = 1.0    # bag: all: how often the run looks for topics that appeared [s]
 
 
 @dataclass
@@ -239,8 +241,11 @@ class _Run:
         deadline = time.monotonic() + self.spec.startup_timeout_s
         pending = {s.topic: s for s in self.spec.record}
         resume = recorder.node.create_client(Trigger, RESUME_SERVICE)
+        last_new = time.monotonic()
         while True:
             self._resolve_topics(recorder, pending)
+            if self._discover(recorder, pending):
+                last_new = time.monotonic()
             missing = self._not_ready(recorder, pending)
             if not resume.service_is_ready():
                 missing.append((self.spec.clock.node, f"the clock's {RESUME_SERVICE} service "
@@ -248,7 +253,7 @@ class _Run:
             if not missing and pending:
                 self._resolve_topics(recorder, pending, final=True)
                 continue
-            if not missing:
+            if not missing and self._settled(last_new):
                 break
             outcome = self._startup_problem(host, missing, deadline)
             if outcome is not None:
@@ -294,8 +299,40 @@ class _Run:
                 type_name = None
             if type_name:
                 durable = bool(publishers) and all(d for _, d in publishers)
-                recorder.subscribe(spec, type_name, durable)
+                recorder.subscribe(topic, type_name, durable, record=spec,
+                                   bag=self._bag_for(topic, spec.wall))
                 del pending[topic]
+
+    def _bag_for(self, topic: str, wall: bool, late: bool = False) -> str | None:
+        """The bag a topic goes to: none (``bag: none``), the wall bag (wall-clock quantities,
+        topics that depend on wall timing, topics that appeared after the clock started) or the
+        reproducible one."""
+        if self.spec.bag == 'none':
+            return None
+        return WALL_BAG if wall or late or topic in WALL_TOPICS else MAIN_BAG
+
+    def _discover(self, recorder: Recorder, pending: dict, late: bool = False) -> bool:
+        """``bag: all``: subscribe to every topic of the graph not taken yet (and to /clock,
+        whose type is known, at once, so that tick 0 is in the bag); True if any was new."""
+        if self.spec.bag != 'all':
+            return False
+        found = recorder.graph_topics()
+        if CLOCK_TOPIC not in recorder.routes and not late:
+            found.append((CLOCK_TOPIC, CLOCK_TOPIC_TYPES[CLOCK_TOPIC]))
+        new = False
+        for topic, type_name in found:
+            if topic in recorder.routes or topic in pending:
+                continue
+            publishers = recorder.publishers(topic)
+            durable = bool(publishers) and all(d for _, d in publishers)
+            recorder.subscribe(topic, type_name, durable, bag=self._bag_for(topic, False, late),
+                               late=late)
+            new = True
+        return new
+
+    def _settled(self, last_new: float) -> bool:
+        """``bag: all``: no new topic for BAG_SETTLE_S (the nodes' topics are all known)."""
+        return self.spec.bag != 'all' or time.monotonic() - last_new >= BAG_SETTLE_S
 
     def _not_ready(self, recorder: Recorder, pending: dict) -> list[tuple[str, str]]:
         """(culprit, what) still missing before the clock may start; empty when ready.
@@ -307,10 +344,15 @@ class _Run:
                    if spec.type is None and t not in CLOCK_TOPIC_TYPES]
         missing = [(t, f"recorded topic '{t}' has no publisher (so its type is unknown; give it "
                     f'in scenario.record as {{topic: {t}, type: pkg/msg/Type}})') for t in untyped]
-        for topic in recorder.sinks:
-            if topic in CLOCK_TOPIC_TYPES:
-                continue
+        for topic, route in recorder.routes.items():
+            if route.sink is None and route.bag != MAIN_BAG:
+                continue                  # wall bag only: not waited for
             publishers = len(recorder.publishers(topic))
+            if topic == CLOCK_TOPIC and route.bag == MAIN_BAG and not publishers:
+                missing.append((self.spec.clock.node, f"the clock's {CLOCK_TOPIC} publisher is "
+                                'not in the graph yet (the bag would miss tick 0)'))
+            elif topic in CLOCK_TOPIC_TYPES and topic != CLOCK_TOPIC:
+                continue
             if publishers and recorder.matched.get(topic, 0) < publishers:
                 missing.append((topic, f"recorded topic '{topic}' is not connected to its "
                                 'publishers'))
@@ -345,6 +387,7 @@ class _Run:
 
     def _watch(self, recorder: Recorder, host) -> Outcome:
         next_check = next_flush = 0.0
+        next_discover = time.monotonic() + DISCOVER_INTERVAL_S
         while True:
             host.spin_once(LOOP_SPIN_S)
             now = time.monotonic()
@@ -355,6 +398,9 @@ class _Run:
             if now >= next_flush:
                 recorder.flush()
                 next_flush = now + FLUSH_INTERVAL_S
+            if now >= next_discover:
+                self._discover(recorder, {}, late=True)
+                next_discover = now + DISCOVER_INTERVAL_S
             outcome = supervise.verdict(self._observe(recorder, host, now))
             if outcome is not None:
                 return outcome
@@ -416,6 +462,7 @@ class _Run:
             facts.records = {t: {'type': recorder.types[t], 'csv': s.path.relative_to(self.out).as_posix(),
                                  'rows': len(s.rows), 'durability': recorder.durability[t]}
                              for t, s in recorder.sinks.items()}
+            facts.bags = recorder.bag_summaries()
             facts.warnings = recorder.warnings()
         if host is not None:
             facts.nodes = host.node_records()

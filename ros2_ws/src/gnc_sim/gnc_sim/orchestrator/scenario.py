@@ -27,6 +27,7 @@ CLOCK_EXECUTABLE = 'sim_clock'
 CLOCK_MODES = ('lockstep', 'paced', 'fast')
 DEFAULT_STARTUP_TIMEOUT_S = 20.0
 STALL_MARGIN_S = 5.0
+BAG_MODES = ('all', 'recorded', 'none')   # scenario.bag; docs/scenarios.md
 
 _NODE_NAME = re.compile(r'^[A-Za-z][A-Za-z0-9_]*$')
 _TOPIC_NAME = re.compile(r'^/[A-Za-z][A-Za-z0-9_]*(/[A-Za-z][A-Za-z0-9_]*)*$')
@@ -35,6 +36,7 @@ _SCENARIO_KEYS = {
     'description': 'one line saying what the scenario is',
     'nodes': 'node name -> {package, executable}',
     'record': 'topics to record, one CSV each',
+    'bag': "what the run's rosbag2 bags hold: all (every topic of the graph), recorded (the record topics) or none",
     'figures': "'module:function' computing the scenario's figures",
     'summary': 'names of the figures printed at the end of a run (default: its scalar figures)',
     'seed': 'default seed for every node (overridden by --seed)',
@@ -122,6 +124,7 @@ class Scenario:
     startup_timeout_s: float
     stall_timeout_s: float
     document: dict[str, Any] = field(repr=False)
+    bag: str = 'all'
 
     def node(self, name: str) -> NodeSpec:
         return next(n for n in self.nodes if n.name == name)
@@ -262,6 +265,7 @@ def validate(document: Any, name: str, path: Path, seed: int | None = None,
                   for n, pkg, exe in specs)
     clock = _clock_spec(nodes, sections)
     record = _record_entries(head.get('record', []))
+    bag = _bag_mode(head.get('bag', 'all'))
     figures = _figures(head.get('figures'))
     summary = _summary(head.get('summary'))
     scenario_seed = _optional(head, 'seed', int, RESERVED_KEY, None)
@@ -276,7 +280,7 @@ def validate(document: Any, name: str, path: Path, seed: int | None = None,
     return Scenario(name=name, path=path, description=description, nodes=nodes, record=record,
                     figures=figures, seed=effective_seed, clock=clock, summary=summary,
                     recorder_params=sections.get(RECORDER_NAME, {}), startup_timeout_s=startup,
-                    stall_timeout_s=stall, document=as_run)
+                    stall_timeout_s=stall, document=as_run, bag=bag)
 
 
 def _type_name(value: Any) -> str:
@@ -605,6 +609,14 @@ def _record_entry(item: Any, where: str) -> RecordSpec:
                             f'got {topic!r}')
     name = csv_name(topic)
     return RecordSpec(topic=topic, type=type_name, csv_name=f'{WALL_DIR}/{name}' if wall else name, wall=wall)
+
+
+def _bag_mode(value: Any) -> str:
+    if not isinstance(value, str) or value not in BAG_MODES:
+        raise ScenarioError(f"{RESERVED_KEY}.bag: must be one of {', '.join(BAG_MODES)} (all: every "
+                            'topic of the graph; recorded: the topics of scenario.record; none: no '
+                            f'bag), got {value!r}')
+    return value
 
 
 def _check_importable(type_name: str, where: str) -> None:
