@@ -312,15 +312,12 @@ class _Run:
         return WALL_BAG if wall or late or topic in WALL_TOPICS else MAIN_BAG
 
     def _discover(self, recorder: Recorder, pending: dict, late: bool = False) -> bool:
-        """``bag: all``: subscribe to every topic of the graph not taken yet (and to /clock,
-        whose type is known, at once, so that tick 0 is in the bag); True if any was new."""
+        """``bag: all``: subscribe to every topic of the graph not taken yet; True if any was new.
+        (Each is subscribed once its publishers are seen, so the bag has their offered QoS.)"""
         if self.spec.bag != 'all':
             return False
-        found = recorder.graph_topics()
-        if CLOCK_TOPIC not in recorder.routes and not late:
-            found.append((CLOCK_TOPIC, CLOCK_TOPIC_TYPES[CLOCK_TOPIC]))
         new = False
-        for topic, type_name in found:
+        for topic, type_name in recorder.graph_topics():
             if topic in recorder.routes or topic in pending:
                 continue
             publishers = recorder.publishers(topic)
@@ -344,15 +341,15 @@ class _Run:
                    if spec.type is None and t not in CLOCK_TOPIC_TYPES]
         missing = [(t, f"recorded topic '{t}' has no publisher (so its type is unknown; give it "
                     f'in scenario.record as {{topic: {t}, type: pkg/msg/Type}})') for t in untyped]
+        if self.spec.bag == 'all' and CLOCK_TOPIC not in recorder.routes:
+            missing.append((self.spec.clock.node, f"the clock's {CLOCK_TOPIC} publisher is not "
+                            'in the graph yet (the bag would miss tick 0)'))
         for topic, route in recorder.routes.items():
             if route.sink is None and route.bag != MAIN_BAG:
                 continue                  # wall bag only: not waited for
-            publishers = len(recorder.publishers(topic))
-            if topic == CLOCK_TOPIC and route.bag == MAIN_BAG and not publishers:
-                missing.append((self.spec.clock.node, f"the clock's {CLOCK_TOPIC} publisher is "
-                                'not in the graph yet (the bag would miss tick 0)'))
-            elif topic in CLOCK_TOPIC_TYPES and topic != CLOCK_TOPIC:
+            if topic in CLOCK_TOPIC_TYPES and topic != CLOCK_TOPIC:
                 continue
+            publishers = len(recorder.publishers(topic))
             if publishers and recorder.matched.get(topic, 0) < publishers:
                 missing.append((topic, f"recorded topic '{topic}' is not connected to its "
                                 'publishers'))
