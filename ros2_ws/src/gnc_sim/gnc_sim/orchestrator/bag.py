@@ -234,7 +234,7 @@ class Bag:
                  f'    nanoseconds: {duration}', '  starting_time:',
                  f'    nanoseconds_since_epoch: {start}',
                  f'  message_count: {self.message_count}', '  topics_with_message_count:']
-        for c in self.channels.values():
+        for c in sorted(self.channels.values(), key=lambda c: c.topic):   # not discovery order: reproducible
             lines += ['    - topic_metadata:', f'        name: {c.topic}', f'        type: {c.type}',
                       '        serialization_format: cdr',
                       f'        offered_qos_profiles: {json.dumps(c.qos)}',
