@@ -248,3 +248,30 @@ def test_the_cli_set_option_reaches_the_nodes_parameters(tmp_path):
     proc = subprocess.run([sys.executable, '-m', 'gnc_sim.orchestrator', 'check', str(path),
                            '--set', 'sim_clock.end_s=-1'], capture_output=True, text=True, timeout=60)
     assert proc.returncode == 2 and 'end_s' in proc.stderr
+
+
+def test_a_scenario_can_extend_another_and_states_only_what_differs(tmp_path):
+    base = write(tmp_path, VALID, 'base.yaml')
+    variant = {'scenario': {'extends': str(base), 'description': 'a variant'},
+               'plant': {'ros__parameters': {'inertia_kgm2': 0.004}}}
+    spec = load_scenario(write(tmp_path, variant, 'variant.yaml'))
+    assert spec.description == 'a variant' and [n.name for n in spec.nodes] == ['sim_clock', 'plant', 'controller']
+    assert spec.node('plant').params == {'inertia_kgm2': 0.004, 'field_body_t': [1.0e-5, 0.0, 0.0]}
+    assert 'extends' not in spec.document['scenario'] and spec.document['scenario']['record'] == ['/demo/attitude_state']
+    igrf = load_scenario('mission-igrf')                    # the shipped variant: the mission with the IGRF field
+    mission = load_scenario('mission')
+    assert igrf.node('attitude_plant').params == dict(mission.node('attitude_plant').params, field_model='igrf',
+                                                      field_epoch_utc='2025-01-01T00:00:00')
+    assert igrf.node('guidance').params == mission.node('guidance').params
+
+
+def test_extending_a_missing_scenario_or_oneself_is_refused(tmp_path):
+    missing = write(tmp_path, {'scenario': {'extends': 'no-such-scenario'}}, 'missing.yaml')
+    with pytest.raises(ScenarioError, match="scenario 'no-such-scenario': not found"):
+        load_scenario(missing)
+    loop = tmp_path / 'loop.yaml'
+    loop.write_text(yaml.safe_dump({'scenario': {'extends': str(loop)}}))
+    with pytest.raises(ScenarioError, match='extends itself'):
+        load_scenario(loop)
+    with pytest.raises(ScenarioError, match='scenario.extends: must name a scenario'):
+        load_scenario(write(tmp_path, {'scenario': {'extends': 3}}, 'bad.yaml'))

@@ -39,6 +39,7 @@ _SCENARIO_KEYS = {
     'bag': "what the run's rosbag2 bags hold: all (every topic of the graph), recorded (the record topics) or none",
     'figures': "'module:function' computing the scenario's figures",
     'summary': 'names of the figures printed at the end of a run (default: its scalar figures)',
+    'extends': 'a scenario this one changes: its sections are merged over that one\'s',
     'seed': 'default seed for every node (overridden by --seed)',
     'startup_timeout_s': 'wall seconds for the nodes to come up',
     'stall_timeout_s': 'wall seconds without a tick before the run is declared stalled',
@@ -181,17 +182,53 @@ def load_scenario(scenario: str | os.PathLike, seed: int | None = None,
         :func:`apply_overrides`.
     """
     path = resolve_path(scenario)
-    try:
-        document = yaml.safe_load(path.read_text())
-    except yaml.YAMLError as exc:
-        raise ScenarioError(f'{path}: not valid YAML: {_yaml_problem(exc)}') from None
-    except OSError as exc:
-        raise ScenarioError(f'{path}: cannot read: {exc.strerror}') from None
+    document = _read_extended(path, ())
     if seed is not None and (isinstance(seed, bool) or not isinstance(seed, int) or seed < 0):
         raise ScenarioError(f'--seed: must be an integer >= 0, got {seed!r}')
     if overrides:
         document = apply_overrides(document, overrides)
     return validate(document, name=path.stem, path=path, seed=seed, in_process=in_process)
+
+
+def _read(path: Path) -> Any:
+    try:
+        return yaml.safe_load(path.read_text())
+    except yaml.YAMLError as exc:
+        raise ScenarioError(f'{path}: not valid YAML: {_yaml_problem(exc)}') from None
+    except OSError as exc:
+        raise ScenarioError(f'{path}: cannot read: {exc.strerror}') from None
+
+
+def _read_extended(path: Path, chain: tuple[Path, ...]) -> Any:
+    """The document at ``path``, merged over the scenario its ``scenario.extends`` names (if any).
+
+    ``extends: NAME`` (a scenario name or path) takes that scenario as the base: every mapping of
+    this file is merged into the base's key by key (nested mappings too; lists and values replace),
+    so a variant states only what differs. The merged document is what is validated and run.
+    """
+    document = _read(path)
+    head = document.get(RESERVED_KEY) if isinstance(document, dict) else None
+    if not isinstance(head, dict) or 'extends' not in head:
+        return document
+    base_name = head['extends']
+    if not isinstance(base_name, str) or not base_name:
+        raise ScenarioError(f'{path}: {RESERVED_KEY}.extends: must name a scenario, got {base_name!r}')
+    base_path = resolve_path(base_name)
+    if base_path.resolve() in [p.resolve() for p in chain + (path,)]:
+        raise ScenarioError(f'{path}: {RESERVED_KEY}.extends: {base_name!r} extends itself '
+                            f'(through {" -> ".join(p.stem for p in chain + (path,))})')
+    base = _read_extended(base_path, chain + (path,))
+    if not isinstance(base, dict):
+        raise ScenarioError(f'{base_path}: must be a mapping (extended by {path})')
+    document = dict(document, **{RESERVED_KEY: {k: v for k, v in head.items() if k != 'extends'}})
+    return _merged(base, document)
+
+
+def _merged(base: dict, changes: dict) -> dict:
+    out = dict(base)
+    for key, value in changes.items():
+        out[key] = _merged(out[key], value) if isinstance(value, dict) and isinstance(out.get(key), dict) else value
+    return out
 
 
 def apply_overrides(document: Any, overrides: list[str] | tuple[str, ...]) -> dict:
