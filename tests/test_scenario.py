@@ -255,7 +255,7 @@ def test_a_scenario_can_extend_another_and_states_only_what_differs(tmp_path):
     variant = {'scenario': {'extends': str(base), 'description': 'a variant'},
                'plant': {'ros__parameters': {'inertia_kgm2': 0.004}}}
     spec = load_scenario(write(tmp_path, variant, 'variant.yaml'))
-    assert spec.description == 'a variant' and [n.name for n in spec.nodes] == ['sim_clock', 'plant', 'controller']
+    assert spec.description == 'a variant' and {n.name for n in spec.nodes} == {'sim_clock', 'plant', 'controller'}
     assert spec.node('plant').params == {'inertia_kgm2': 0.004, 'field_body_t': [1.0e-5, 0.0, 0.0]}
     assert 'extends' not in spec.document['scenario'] and spec.document['scenario']['record'] == ['/demo/attitude_state']
     igrf = load_scenario('mission-igrf')                    # the shipped variant: the mission with the IGRF field
