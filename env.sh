@@ -1,5 +1,6 @@
 # Source this file (bash) to get ROS 2 Jazzy, the built workspace and `ros2` in your shell:
-#     source env.sh
+#     source env.sh            # your own ROS domain
+#     source env.sh RUN_DIR    # ... on the ROS domain of a run (RUN_DIR/run.env), to echo its topics live
 # It runs the idempotent set-up first (a no-op when nothing changed).
 _gnc_root="$(cd "$(dirname "${BASH_SOURCE[0]}")" && pwd)"
 if [ -f /opt/ros/jazzy/setup.bash ]; then
@@ -25,6 +26,15 @@ if python3 "$_gnc_root/tools/bootstrap.py"; then
     fi
     export GNC_ROOT="$_gnc_root"
     unset _gnc_ros2_shim _gnc_found_ros2
+    if [ -n "${1:-}" ]; then
+        if [ -f "$1/run.env" ]; then
+            # shellcheck disable=SC1091
+            source "$1/run.env"
+            echo "env.sh: on the ROS domain $ROS_DOMAIN_ID of the run in $1" >&2
+        else
+            echo "env.sh: $1/run.env not found (not a run folder?); the domain is unchanged" >&2
+        fi
+    fi
 else
     echo "env.sh: set-up failed (see above)" >&2
 fi

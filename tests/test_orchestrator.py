@@ -218,3 +218,23 @@ def test_a_frozen_clock_is_caught_as_a_stall(tmp_path, ros_env):
     assert failure['kind'] == 'stall' and failure['culprit'] == 'sim_clock', failure
     assert 'made no progress for 1.' in failure['reason']
     assert_no_node_survives(results_of(out))
+
+
+def test_a_running_run_says_where_it_is_and_env_sh_puts_a_shell_on_its_domain(tmp_path, ros_env):
+    out = tmp_path / 'run'
+    proc = subprocess.Popen([sys.executable, '-m', 'gnc_sim.orchestrator', 'run', 'demo', '--out', str(out),
+                             '--no-progress', '--set', 'sim_clock.mode=paced', '--set', 'sim_clock.end_s=20.0'],
+                            env=ros_env, stderr=subprocess.PIPE, text=True)
+    try:
+        first = proc.stderr.readline()
+        assert first.startswith(f'run folder {out}, ROS domain ') and f'source env.sh {out}' in first
+        domain = int(first.split('ROS domain ')[1].split(' ')[0])
+        shell = subprocess.run(['bash', '-c', f'source {REPO}/env.sh {out} && echo $ROS_DOMAIN_ID && '
+                                              'ros2 topic echo /demo/attitude_state --once --field header.frame_id'],
+                               env=ros_env, capture_output=True, text=True, timeout=120)
+        assert shell.returncode == 0, shell.stderr
+        assert shell.stdout.split()[:2] == [str(domain), 'body'], shell.stdout
+    finally:
+        proc.terminate()
+        proc.wait(timeout=60)
+    assert json.loads((out / 'results.json').read_text())['domain_id'] == domain

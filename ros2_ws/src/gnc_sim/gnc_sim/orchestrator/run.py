@@ -85,6 +85,9 @@ def run_scenario(scenario: str | os.PathLike | Scenario = 'demo',
         params = rundir.create(spec, out_dir)
         if (out_dir / 'fastdds.xml').exists():
             os.environ[rundir.PROFILES_ENV] = str(out_dir / 'fastdds.xml')
+        rundir.write_run_env(out_dir, lease.domain_id, os.environ.get(rundir.PROFILES_ENV))
+        print(f'run folder {out_dir}, ROS domain {lease.domain_id} (a shell on it: source env.sh {out_dir})',
+              file=stream, flush=True)
         if in_process:
             return _run_in_process(spec, out_dir, params, lease, interrupts, stream, progress)
         from .hosts import ProcessHost

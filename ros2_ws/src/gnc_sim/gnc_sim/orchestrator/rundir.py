@@ -9,6 +9,8 @@ Layout (docs/results.md)::
     <run>/logs/<node>.log       each node's stdout and stderr
     <run>/logs/ros/             ROS_LOG_DIR of every node
     <run>/fastdds.xml           Fast DDS discovery profile of the run (unless one is set already)
+    <run>/run.env               the run's ROS environment (domain, discovery), written at the start
+                                (``source env.sh <run>`` gives a shell on the running graph)
 """
 
 from __future__ import annotations
@@ -113,3 +115,17 @@ def node_parameters(out: Path, node: str) -> dict:
 
 def log_path(out: Path, node: str) -> Path:
     return out / 'logs' / f'{node}.log'
+
+
+RUN_ENV = 'run.env'
+
+
+def write_run_env(out: Path, domain_id: int, profiles_file: str | None) -> Path:
+    """``<run>/run.env``: shell assignments that put a shell on the run's ROS domain while it runs."""
+    lines = [f'export ROS_DOMAIN_ID={int(domain_id)}', 'export ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST']
+    if profiles_file:
+        lines.append(f"export {PROFILES_ENV}='{profiles_file}'")
+    path = out / RUN_ENV
+    path.write_text('# Written by the gnc orchestrator at the start of the run: source env.sh <this folder>\n'
+                    + '\n'.join(lines) + '\n')
+    return path
