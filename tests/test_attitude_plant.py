@@ -139,6 +139,22 @@ def test_scalar_derivative_is_the_core_composition_to_round_off():
         assert np.allclose(got, expected, rtol=1e-13, atol=1e-15)
 
 
+def test_scalar_rk4_step_and_norms_are_the_numpy_forms_bit_for_bit():
+    """scalar.rk4_step / normalized / norm3 (the plant's per-tick path) give the same bits as
+    rigid_body.rk4_step and the numpy norms they replaced: the recorded CSVs stay byte-identical."""
+    rng = np.random.default_rng(7)
+    for _ in range(300):
+        y = np.concatenate([rng.normal(0, 1, 3), quat.normalize(rng.normal(0, 1, 4))])
+        a, h, t = rng.normal(0, 1, (7, 7)), rng.uniform(1e-3, 1.0), rng.uniform(0, 1e4)
+        expected = rb.rk4_step(lambda time, state: np.sin(a @ state + time), t, y, h)
+        got = scalar.rk4_step(lambda time, state: np.sin(a @ np.array(state) + time).tolist(),
+                              t, y.tolist(), h)
+        assert got == expected.tolist()
+        expected[3:7] /= np.sqrt(np.sum(expected[3:7] ** 2))
+        assert scalar.normalized(got) == expected.tolist()
+        assert scalar.norm3(got) == float(np.sqrt(np.sum(np.asarray(got)[:3] ** 2)))
+
+
 def test_torque_free_motion_conserves_energy_momentum_and_unit_quaternion():
     model = spacecraft_plant(neglect_field_rotation=True)   # inertial orbit frame
     inertia = model.inertia

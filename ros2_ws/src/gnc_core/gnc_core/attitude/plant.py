@@ -9,8 +9,10 @@ simulation to round-off. SI units; frames as in :mod:`gnc_core.attitude.field`.
 
 - :class:`AttitudePlant`: N spacecraft, numpy composition of :mod:`rigid_body`, time in float s.
 - :class:`SpacecraftPlant`: ONE spacecraft for a node: time in integer ns (the lockstep clock's),
-  the derivative on Python floats (:func:`gnc_core.attitude.scalar.derivative`, ~16x faster than
-  the numpy composition for one spacecraft; the two plants agree to round-off, a test), and the
+  the derivative and the RK4 step on Python floats (:func:`gnc_core.attitude.scalar.derivative`,
+  :func:`~gnc_core.attitude.scalar.rk4_step`: numpy's per-call cost on 7 numbers dominated; the
+  two plants agree to round-off, a test), the field of every distinct stage instant of a tick
+  from one batched evaluation (:meth:`SpacecraftPlant._stage_fields`), and the
   orbit either the circular orbit of an :class:`OrbitConfig` (Eq. (5)) or sampled orbit states
   (r, v) in ECI from an orbit plant, joined by the cubic Hermite arc (:func:`hermite`,
   :func:`orbit_field`).
@@ -226,6 +228,8 @@ class SpacecraftPlant:
         self.substeps_taken = 0
         # orbit from an orbit plant: (t [s], r_eci [m], v_eci [m/s]) at self.t_ns, else None
         self.orbit_sample: tuple[float, np.ndarray, np.ndarray] | None = None
+        # (t [s], b_O [T]) at self.t_ns, from the last advance (field_body's published value)
+        self._field_now: tuple[float, list[float]] | None = None
 
     # -- outputs -------------------------------------------------------------------------------
     def field_body(self, t_s: float, state: np.ndarray | None = None) -> np.ndarray:
@@ -233,7 +237,9 @@ class SpacecraftPlant:
         parameters: Eq. (5); from an orbit state (``self.orbit_sample``, at t_s): the dipole at
         that ECI position (:func:`orbit_field`)."""
         y = self.state if state is None else state
-        if self.orbit_sample is not None:
+        if state is None and self._field_now is not None and self._field_now[0] == t_s:
+            b_orbit = self._field_now[1]      # evaluated with the step (_stage_fields)
+        elif self.orbit_sample is not None:
             b_orbit = orbit_field(np.array([t_s]), *self.orbit_sample[1:], self.orbit)[0][0]
         else:
             b_orbit = self.field.field(t_s)
@@ -251,8 +257,7 @@ class SpacecraftPlant:
     def substeps(self, dt: float, y: np.ndarray | None = None) -> int:
         """Number of equal RK4 sub-steps over dt (s) from the state y (default now)."""
         y = self.state if y is None else y
-        fastest = float(np.sqrt(np.sum(y[:3] ** 2)))
-        return substep_count(dt, fastest, self.step_angle, self.max_step)
+        return substep_count(dt, scalar.norm3(y), self.step_angle, self.max_step)
 
     def start(self, t_ns: int) -> None:
         self.t_ns = int(t_ns)
@@ -273,41 +278,47 @@ class SpacecraftPlant:
         t1 = t_ns / NS_PER_S
         n = self.substeps(t1 - t0)
         h = (t1 - t0) / n
-        y = self.state
-        inertia, inverse = self._inertia_rows, self._inverse_rows
         arc = None
         if orbit_end is not None:
             if self.orbit_sample is None:
                 raise RuntimeError('advance(orbit_end=...) without an orbit sample at the start')
             arc = (t0, self.orbit_sample[1], self.orbit_sample[2], t1,
                    np.asarray(orbit_end[0], dtype=float), np.asarray(orbit_end[1], dtype=float))
-        for index in range(n):
-            start = t0 + index * h
-            # b_O (and Omega) at the RK4 stage times start, start + h/2, start + h: they do not
-            # depend on the attitude state
-            times = np.array([start, start + 0.5 * h, start + h])
-            if arc is None:
-                stages, rates = self.field.field(times).tolist(), [self.rate] * 3
-            else:
-                r, v = hermite(times, *arc)
-                stage_fields, stage_rates = orbit_field(times, r, v, self.orbit)
-                stages, rates = stage_fields.tolist(), stage_rates.tolist()
-            fields = {start: (stages[0], rates[0]), start + 0.5 * h: (stages[1], rates[1]),
-                      start + h: (stages[2], rates[2])}
+        starts = [t0 + index * h for index in range(n)]
+        stages, now = self._stage_fields(starts, h, t1, arc)
+        inertia, inverse = self._inertia_rows, self._inverse_rows
 
-            def rhs(time, state):
-                b_orbit, rate = fields[time]
-                return np.array(scalar.derivative(state.tolist(), m, b_orbit, inertia, inverse, rate))
+        def rhs(time, state):
+            b_orbit, rate = stages[time]
+            return scalar.derivative(state, m, b_orbit, inertia, inverse, rate)
 
-            y = rb.rk4_step(rhs, start, y, h)
-            y[3:7] /= np.sqrt(np.sum(y[3:7] ** 2))
-        if not np.all(np.isfinite(y)):
+        y = self.state.tolist()
+        for start in starts:
+            y = scalar.normalized(scalar.rk4_step(rhs, start, y, h))
+        if not all(math.isfinite(v) for v in y):
             raise FloatingPointError(f'non-finite attitude state after integrating to {t1} s')
-        self.state = y
+        self.state = np.array(y)
         self.t_ns = int(t_ns)
         self.substeps_taken += n
         if arc is not None:
             self.orbit_sample = (t1, arc[4], arc[5])
+        self._field_now = (t1, now)
+
+    def _stage_fields(self, starts: list[float], h: float, t1: float, arc):
+        """({t: (b_O (3 floats, T), Omega (rad/s))} at every RK4 stage time of the sub-steps
+        starting at ``starts`` (s), step h (s); b_O at t1 (3 floats)), from ONE batched field
+        evaluation: each distinct instant once (stage times shared by neighbouring sub-steps
+        included), and the orbit sample at t1 itself (not the arc) for the published field."""
+        times = list(dict.fromkeys(t for start in starts for t in (start, start + 0.5 * h, start + h)))
+        if arc is None:
+            fields = self.field.field(np.array(times + [t1])).tolist()
+            rates = [self.rate] * len(times)
+        else:
+            r, v = hermite(np.array(times), *arc)
+            b, rate = orbit_field(np.array(times + [t1]), np.vstack([r, arc[4]]),
+                                  np.vstack([v, arc[5]]), self.orbit)
+            fields, rates = b.tolist(), rate.tolist()
+        return dict(zip(times, zip(fields, rates))), fields[-1]
 
 
 def hermite(t, t0, r0, v0, t1, r1, v1):

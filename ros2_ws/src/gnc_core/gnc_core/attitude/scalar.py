@@ -10,6 +10,8 @@ vectorised functions.
 
 from __future__ import annotations
 
+import math
+
 
 def rows(matrix) -> tuple[tuple[float, ...], ...]:
     """A (3, 3) array as a tuple of row tuples of Python floats (the form :func:`derivative` takes)."""
@@ -50,3 +52,29 @@ def derivative(y, m, b_orbit, inertia, inverse, orbit_rate) -> list[float]:
             j31 * n1 + j32 * n2 + j33 * n3,
             0.5 * (q4 * r1 - (r2 * q3 - r3 * q2)), 0.5 * (q4 * r2 - (r3 * q1 - r1 * q3)),
             0.5 * (q4 * r3 - (r1 * q2 - r2 * q1)), -0.5 * (r1 * q1 + r2 * q2 + r3 * q3)]
+
+
+def rk4_step(rhs, t: float, y: list[float], h: float) -> list[float]:
+    """One RK4 step of size h (s) on Python floats: :func:`gnc_core.attitude.rigid_body.rk4_step`
+    operation for operation (the same products and sums in the same order, so the same bits; a
+    test checks), without numpy's per-call cost on 7 numbers. ``rhs(t, y)`` returns a list."""
+    half = 0.5 * h
+    k1 = rhs(t, y)
+    k2 = rhs(t + half, [a + half * b for a, b in zip(y, k1)])
+    k3 = rhs(t + half, [a + half * b for a, b in zip(y, k2)])
+    k4 = rhs(t + h, [a + h * b for a, b in zip(y, k3)])
+    sixth = h / 6.0
+    return [a + sixth * (((b1 + 2.0 * b2) + 2.0 * b3) + b4)
+            for a, b1, b2, b3, b4 in zip(y, k1, k2, k3, k4)]
+
+
+def normalized(y: list[float]) -> list[float]:
+    """y with its quaternion part y[3:7] divided by its norm; the sum of squares in numpy's order
+    for 4 elements (sequential), so the same bits as ``y[3:7] /= np.sqrt(np.sum(y[3:7] ** 2))``."""
+    norm = math.sqrt(((y[3] * y[3] + y[4] * y[4]) + y[5] * y[5]) + y[6] * y[6])
+    return y[:3] + [y[3] / norm, y[4] / norm, y[5] / norm, y[6] / norm]
+
+
+def norm3(v) -> float:
+    """|v| of 3 floats, the squares summed in numpy's order (sequential): ``np.sqrt(np.sum(v**2))``."""
+    return math.sqrt((v[0] * v[0] + v[1] * v[1]) + v[2] * v[2])
