@@ -19,6 +19,8 @@ RADIUS = 7021e3                      # the paper's orbit, m
 ORBIT_RATE = 2 * np.pi / 5855.0      # rad/s
 WGS84_A, WGS84_E2 = 6378137.0, 0.00669437999014
 
+METHODS = ['ppigrf', 'expansion']    # IgrfModel.field_eci's evaluators: ppigrf's, gnc_core's own
+
 
 def geodetic_to_ecef(lat_deg, lon_deg, height_m):
     """WGS84 geodetic -> ECEF (m), the closed form (independent of ppigrf's series)."""
@@ -28,7 +30,8 @@ def geodetic_to_ecef(lat_deg, lon_deg, height_m):
                      (n * (1 - WGS84_E2) + height_m) * np.sin(lat)], axis=-1)
 
 
-def test_eci_wrapper_equals_ppigrf_east_north_up_at_geographic_points():
+@pytest.mark.parametrize('method', METHODS)
+def test_eci_wrapper_equals_ppigrf_east_north_up_at_geographic_points(method):
     """(a) ppigrf.igrf (geodetic in, east/north/up out) at three places; our ECI field at the same
     places (geodetic -> ECEF -> ECI at three times), turned back to ECEF and projected on the local
     geodetic east/north/up. Tolerance 0.01 nT: ppigrf converts geodetic <-> geocentric with a
@@ -42,7 +45,7 @@ def test_eci_wrapper_equals_ppigrf_east_north_up_at_geographic_points():
     t = np.array([0.0, 1000.0, 5000.0])
     ecef = geodetic_to_ecef(lat, lon, height_km * 1e3)
     eci = igrf.rotate_z(ecef, -model.earth_angle(t))
-    b_ecef = igrf.rotate_z(model.field_eci(eci, t), model.earth_angle(t))
+    b_ecef = igrf.rotate_z(model.field_eci(eci, t, method), model.earth_angle(t))
     la, lo = np.radians(lat), np.radians(lon)
     east = np.stack([-np.sin(lo), np.cos(lo), 0 * lo], -1)
     north = np.stack([-np.sin(la) * np.cos(lo), -np.sin(la) * np.sin(lo), np.cos(la)], -1)
@@ -57,7 +60,8 @@ def test_eci_wrapper_equals_ppigrf_east_north_up_at_geographic_points():
 G10, G11, H11 = -29350.0, -1410.3, 4545.5
 
 
-def test_degree_one_part_is_the_tilted_dipole_of_field_py():
+@pytest.mark.parametrize('method', METHODS)
+def test_degree_one_part_is_the_tilted_dipole_of_field_py(method):
     """(b) IGRF truncated at degree 1 = the ECI dipole of field.field_eci with |m| = a^3 B0,
     B0 = sqrt(g10^2 + g11^2 + h11^2), tilt acos(-g10 / B0) and the northern geomagnetic pole at
     ECEF direction -(g11, h11, g10) / B0, i.e. beta_m = theta_0 + lon_pole + pi/2 in field.py's
@@ -75,9 +79,9 @@ def test_degree_one_part_is_the_tilted_dipole_of_field_py():
     position = direction * rng.uniform(6500e3, 8000e3, (200, 1))
     t = rng.uniform(0.0, 86400.0, 200)
     expected = field.field_eci(position, t, beta_m, dipole)
-    got = model.field_eci(position, t)
+    got = model.field_eci(position, t, method)
     np.testing.assert_allclose(got, expected, rtol=0, atol=1e-9 * np.max(np.abs(expected)))
-    full = igrf.IgrfModel(EPOCH).field_eci(position, t)     # and the higher degrees do matter
+    full = igrf.IgrfModel(EPOCH).field_eci(position, t, method)     # and the higher degrees do matter
     assert np.max(np.linalg.norm(full - expected, axis=-1)) > 1000 * NT
 
 
@@ -100,8 +104,9 @@ def decimal_year(year: float) -> dt.datetime:
     return dt.datetime(whole, 1, 1) + dt.timedelta(days=(year - whole) * days)
 
 
+@pytest.mark.parametrize('method', METHODS)
 @pytest.mark.parametrize('row', IGRF14SYN_GEOCENTRIC, ids=lambda r: f'{r[0]}')
-def test_total_intensity_and_components_match_published_igrf14_values(row):
+def test_total_intensity_and_components_match_published_igrf14_values(row, method):
     """(c) F and (X, Y, Z) at the published places and dates, through our ECI interface (place ->
     ECI at t = 3 h after the epoch). Tolerance 0.5 nT: igrf14syn interpolates the coefficients
     linearly in decimal years, ppigrf in calendar time (the same to a fraction of a day, < 0.1 nT of
@@ -111,13 +116,60 @@ def test_total_intensity_and_components_match_published_igrf14_values(row):
     th, ph = math.radians(colat), math.radians(lon)
     ecef = r_km * 1e3 * np.array([math.sin(th) * math.cos(ph), math.sin(th) * math.sin(ph), math.cos(th)])
     t = 3 * 3600.0
-    b_eci = model.field_eci(igrf.rotate_z(ecef, -model.earth_angle(t)), t)
+    b_eci = model.field_eci(igrf.rotate_z(ecef, -model.earth_angle(t)), t, method)
     assert np.linalg.norm(b_eci) / NT == pytest.approx(total, abs=0.5)
     b = igrf.rotate_z(b_eci, model.earth_angle(t)) / NT
     north = np.array([-math.cos(th) * math.cos(ph), -math.cos(th) * math.sin(ph), math.sin(th)])
     east = np.array([-math.sin(ph), math.cos(ph), 0.0])
     down = -ecef / np.linalg.norm(ecef)
     np.testing.assert_allclose([b @ north, b @ east, b @ down], [x_n, y_e, z_d], atol=0.5, rtol=0)
+
+
+@pytest.mark.parametrize('max_degree', [13, 4])
+def test_expansion_equals_ppigrf_igrf_gc_at_random_positions_and_epochs(max_degree):
+    """gnc_core's own expansion (IgrfModel.expansion_ecef, coefficients read from ppigrf's file and
+    interpolated in calendar time as ppigrf does) against ppigrf.igrf_gc's (B_r, B_theta, B_phi)
+    itself at 300 random positions (radius 6371-9000 km, 10 of them within 0.01 deg of a pole)
+    for 12 random epochs 1900-2030 (secular-variation extrapolation after 2025 included).
+    Measured 1e-10 nT; asserted 1e-6 nT (the task's bound is 0.1 nT)."""
+    import ppigrf
+    rng = np.random.default_rng(21)
+    days = rng.uniform(0.0, (dt.datetime(2030, 1, 1) - dt.datetime(1900, 1, 1)).days, 12)
+    for epoch in [dt.datetime(1900, 1, 1) + dt.timedelta(days=float(d)) for d in days] + [EPOCH]:
+        model = igrf.IgrfModel(epoch, max_degree=max_degree)
+        r_km = rng.uniform(6371.0, 9000.0, 300)
+        colat = np.concatenate([rng.uniform(0.5, 179.5, 290), rng.uniform(1e-3, 1e-2, 5),
+                                180.0 - rng.uniform(1e-3, 1e-2, 5)])
+        lon = rng.uniform(-180.0, 180.0, 300)
+        th, ph = np.radians(colat), np.radians(lon)
+        st, ct, sp, cp = np.sin(th), np.cos(th), np.sin(ph), np.cos(ph)
+        ecef = r_km[:, None] * 1e3 * np.stack([st * cp, st * sp, ct], axis=-1)
+        b = model.expansion_ecef(ecef) / NT
+        mine = (np.sum(b * np.stack([st * cp, st * sp, ct], -1), -1),        # r-hat
+                np.sum(b * np.stack([ct * cp, ct * sp, -st], -1), -1),       # theta-hat (south)
+                np.sum(b * np.stack([-sp, cp, 0 * sp], -1), -1))             # phi-hat (east)
+        truth = [c[0] for c in ppigrf.igrf_gc(r_km, colat, lon, epoch, max_degree=max_degree)]
+        for got, want in zip(mine, truth):
+            np.testing.assert_allclose(got, want, rtol=0, atol=1e-6)
+        assert np.min(np.linalg.norm(b, axis=-1)) > 5000.0       # a real field, not zeros
+
+
+def test_expansion_is_what_the_orbit_state_plant_uses_and_is_cheap():
+    """The plant's orbit_field with an IGRF orbit (the orbit_state path) is the expansion, equal
+    to ppigrf's orbit-frame field to 1e-6 nT, and one call for 8 positions costs < 3 ms (measured
+    ~0.2 ms; ppigrf ~11 ms)."""
+    import time
+    from gnc_core.attitude.plant import OrbitConfig, orbit_field
+    model = igrf.IgrfModel(EPOCH)
+    orbit = OrbitConfig(RADIUS, 5855.0, np.radians(65.0), 0.0, 0.0, 0.0, field.PAPER_DIPOLE, igrf=model)
+    t = np.linspace(0.0, 0.2, 8)
+    r, v = field.circular_orbit_eci(t, RADIUS, ORBIT_RATE, np.radians(65.0), 0.3, 1.0)
+    b, _ = orbit_field(t, r, v, orbit)
+    np.testing.assert_allclose(b, igrf.orbit_frame_field(model, t, r, v, 'ppigrf'), rtol=0, atol=1e-6 * NT)
+    start = time.perf_counter()
+    for _ in range(20):
+        orbit_field(t, r, v, orbit)
+    assert (time.perf_counter() - start) / 20 < 3e-3
 
 
 def test_gmst_matches_vallado_example_and_the_almanac_rate():
@@ -201,8 +253,11 @@ def test_bad_inputs_are_rejected_by_name():
         model.field_eci(np.array([np.nan, 0.0, 7e6]), 0.0)
     with pytest.raises(ValueError, match='orbit_rate must be non-zero'):
         igrf.IgrfCircularOrbitField(RADIUS, 0.0, 1.0, model=model)
-    pole = model.field_eci(np.array([0.0, 0.0, 7021e3]), 0.0)      # on the polar axis: finite
-    assert np.all(np.isfinite(pole)) and np.linalg.norm(pole) > 40000 * NT
+    for method in METHODS:
+        with pytest.raises(ValueError, match='centre of the Earth'):
+            model.field_eci(np.zeros(3), 0.0, method)
+        pole = model.field_eci(np.array([0.0, 0.0, 7021e3]), 0.0, method)   # on the polar axis: finite
+        assert np.all(np.isfinite(pole)) and np.linalg.norm(pole) > 40000 * NT
 
 
 def test_graph_under_igrf_gives_the_core_simulations_omega_history(tmp_path, ros_env):

@@ -25,7 +25,10 @@ is < 100 nT/year, i.e. < 0.3 nT a day.
 Speed. ``ppigrf.igrf_gc`` costs ~10 ms a call (it re-reads its coefficient file) and little per
 point (~0.02 ms), so evaluate it on batches: :class:`IgrfModel.field_eci` takes any number of
 positions; :class:`IgrfCircularOrbitField` tabulates the field along circular orbits once per
-``chunk_nodes`` nodes and interpolates between them (the plant's every-step evaluation).
+``chunk_nodes`` nodes and interpolates between them (the plant's every-step evaluation). For
+positions known only step by step (an orbit plant's states) :func:`expansion_field_ecef`
+evaluates the same expansion here from the coefficients of ppigrf's file (:func:`gauss_coefficients`,
+ppigrf's time interpolation): ~0.2 ms for a few points, equal to ppigrf to ~1e-10 nT.
 
 Units SI: m, s, rad, T (ppigrf works in km, degrees and nT; converted here).
 """
@@ -93,6 +96,104 @@ def rotate_z(vectors, angle) -> np.ndarray:
     return np.stack([c * x + s * y, -s * x + c * y, vectors[..., 2] + 0.0 * c], axis=-1)
 
 
+@lru_cache(maxsize=1)
+def _coefficient_table() -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """(times [ns since 1970, UTC], g, h [nT], each (T, 14, 14) indexed [model, n, m]) of the
+    IGRF-14 file ppigrf ships, read with ppigrf's own reader (its model dates included)."""
+    import ppigrf.ppigrf as model
+    g_frame, h_frame = model.read_shc(model.shc_fn)
+    times = g_frame.index.values.astype('datetime64[ns]').astype(np.int64)
+    g = np.zeros((len(times), MAX_DEGREE + 1, MAX_DEGREE + 1))
+    h = np.zeros_like(g)
+    for (n, m) in g_frame.columns:
+        g[:, n, m] = g_frame[(n, m)].to_numpy(dtype=float)
+        h[:, n, m] = h_frame[(n, m)].to_numpy(dtype=float)
+    return times, g, h
+
+
+@lru_cache(maxsize=16)
+def gauss_coefficients(epoch: _dt.datetime) -> tuple[np.ndarray, np.ndarray]:
+    """(g, h) Schmidt semi-normalised Gauss coefficients (nT, (14, 14) indexed [n, m]) at the UTC
+    ``epoch``, by ppigrf's rule: linear in calendar time between the file's model dates (its
+    last column, 2030, is 2025 + 5 years of secular variation, so after 2025 this is the secular
+    variation's extrapolation)."""
+    times, g, h = _coefficient_table()
+    t = np.datetime64(utc_naive(epoch), 'ns').astype(np.int64)
+    k = int(np.clip(np.searchsorted(times, t, side='right') - 1, 0, len(times) - 2))
+    weight = float(t - times[k]) / float(times[k + 1] - times[k])
+    return g[k] + weight * (g[k + 1] - g[k]), h[k] + weight * (h[k + 1] - h[k])
+
+
+@lru_cache(maxsize=None)
+def _legendre_constants(degree: int) -> tuple[np.ndarray, np.ndarray]:
+    """(K, S) (degree+1, degree+1): the recursion's K[n, m] = ((n-1)^2 - m^2) / ((2n-1)(2n-3))
+    and the Schmidt factors S[n, m] of ppigrf's ``get_legendre`` (Wertz's recursion)."""
+    k = np.zeros((degree + 1, degree + 1))
+    schmidt = np.zeros((degree + 1, degree + 1))
+    schmidt[0, 0] = 1.0
+    for n in range(1, degree + 1):
+        for m in range(n + 1):
+            if n > 1 and m < n:
+                k[n, m] = ((n - 1) ** 2 - m ** 2) / ((2 * n - 1) * (2 * n - 3))
+            schmidt[n, m] = (schmidt[n - 1, 0] * (2.0 * n - 1) / n if m == 0 else
+                             schmidt[n, m - 1] * math.sqrt((n - m + 1) * ((m == 1) + 1.0) / (n + m)))
+    return k, schmidt
+
+
+def _legendre(cos_t: np.ndarray, sin_t: np.ndarray, degree: int) -> tuple[np.ndarray, np.ndarray]:
+    """Schmidt semi-normalised P_n^m(cos theta) and dP_n^m/dtheta, (points, degree+1, degree+1)
+    [., n, m], by the recursion over n (vectorised over points and orders m)."""
+    k, schmidt = _legendre_constants(degree)
+    c, s = cos_t[:, None], sin_t[:, None]
+    p = np.zeros((cos_t.shape[0], degree + 1, degree + 1))
+    dp = np.zeros_like(p)
+    p[:, 0, 0] = 1.0
+    for n in range(1, degree + 1):
+        inner = slice(0, n)                      # orders m < n: the three-term recursion
+        p[:, n, inner] = c * p[:, n - 1, inner] - k[n, inner] * p[:, n - 2, inner]
+        dp[:, n, inner] = (c * dp[:, n - 1, inner] - s * p[:, n - 1, inner]
+                           - k[n, inner] * dp[:, n - 2, inner])
+        p[:, n, n] = sin_t * p[:, n - 1, n - 1]  # sectoral m = n
+        dp[:, n, n] = sin_t * dp[:, n - 1, n - 1] + cos_t * p[:, n - 1, n - 1]
+    return p * schmidt, dp * schmidt
+
+
+def expansion_field_ecef(position_ecef, g: np.ndarray, h: np.ndarray, degree: int = MAX_DEGREE) -> np.ndarray:
+    """Internal field (T), (N, 3) in ECEF, of the Gauss coefficients g, h (nT, [n, m]) up to
+    ``degree`` at ECEF positions (N, 3) m: B = -grad V, V = a sum_n (a/r)^(n+1) sum_m
+    (g cos m phi + h sin m phi) P_n^m(cos theta), the expansion ppigrf's ``igrf_gc`` evaluates,
+    here for a batch of points without its ~10 ms of file reading per call. Within 1e-7 deg of
+    the poles sin(theta) is held at that angle's (B_phi divides by it; ppigrf is undefined there)."""
+    x, y, z = position_ecef[:, 0], position_ecef[:, 1], position_ecef[:, 2]
+    rho = np.hypot(x, y)
+    r = np.hypot(rho, z)
+    cos_t = z / r
+    sin_t = np.maximum(rho / r, math.sin(math.radians(_COLATITUDE_LIMIT_DEG)))
+    on_axis = rho == 0.0
+    cos_p = np.where(on_axis, 1.0, x / np.where(on_axis, 1.0, rho))
+    sin_p = np.where(on_axis, 0.0, y / np.where(on_axis, 1.0, rho))
+    orders = np.arange(degree + 1)
+    angle = np.arctan2(sin_p, cos_p)[:, None] * orders          # m phi
+    cos_m, sin_m = np.cos(angle)[:, None, :], np.sin(angle)[:, None, :]
+    p, dp = _legendre(cos_t, sin_t, degree)
+    g, h = g[:degree + 1, :degree + 1], h[:degree + 1, :degree + 1]
+    ratio = (REFERENCE_RADIUS_KM * 1e3 / r)[:, None] ** (orders + 2)   # (a/r)^(n+2), n = orders
+    ratio[:, 0] = 0.0                                                   # no n = 0 term
+    in_phase = g * cos_m + h * sin_m                                    # (N, n, m)
+    b_r = np.sum(ratio * (orders + 1) * np.sum(in_phase * p, axis=-1), axis=-1)
+    b_theta = -np.sum(ratio * np.sum(in_phase * dp, axis=-1), axis=-1)
+    b_phi = -np.sum(ratio * np.sum(orders * (h * cos_m - g * sin_m) * p, axis=-1), axis=-1) / sin_t
+    return np.stack(_spherical_to_ecef(b_r, b_theta, b_phi, cos_t, sin_t, cos_p, sin_p), axis=-1) * NT
+
+
+def _spherical_to_ecef(b_r, b_theta, b_phi, ct, st, cp, sp):
+    """ECEF components of (B_r, B_theta (south), B_phi (east)) at colatitude/longitude (ct, st, cp,
+    sp): r-hat = (st cp, st sp, ct), theta-hat = (ct cp, ct sp, -st), phi-hat = (-sp, cp, 0)."""
+    return (b_r * st * cp + b_theta * ct * cp - b_phi * sp,
+            b_r * st * sp + b_theta * ct * sp + b_phi * cp,
+            b_r * ct - b_theta * st)
+
+
 @dataclass(frozen=True)
 class IgrfModel:
     """IGRF-14 (ppigrf) at the UTC ``epoch`` (t = 0 of the simulation) with a uniformly rotating Earth.
@@ -150,14 +251,27 @@ class IgrfModel:
                       b_r * ct - b_theta * st], axis=-1)
         return (b * NT).reshape(shape)
 
-    def field_eci(self, position_eci, t) -> np.ndarray:
+    def expansion_ecef(self, position_ecef) -> np.ndarray:
+        """The same field as :meth:`field_ecef` (to < 1e-6 nT, a test against ppigrf) from this
+        module's own evaluation of the expansion (:func:`expansion_field_ecef`): ~0.1 ms for a
+        few points instead of ppigrf's ~10 ms a call, for arbitrary positions every step."""
+        position = finite_array('position_ecef', position_ecef, last_dim=3)
+        flat = position.reshape(-1, 3)
+        if np.any(np.all(flat == 0.0, axis=-1)):
+            raise ValueError('position must not be at the centre of the Earth')
+        g, h = gauss_coefficients(self.epoch)
+        return expansion_field_ecef(flat, g, h, self.max_degree).reshape(position.shape)
+
+    def field_eci(self, position_eci, t, method: str = 'ppigrf') -> np.ndarray:
         """IGRF (T), (..., 3) in ECI, at ECI positions (..., 3) m and times t (s from the epoch,
-        broadcast with the positions' leading axes)."""
+        broadcast with the positions' leading axes); ``method`` 'ppigrf' (:meth:`field_ecef`) or
+        'expansion' (:meth:`expansion_ecef`)."""
         position = finite_array('position_eci', position_eci, last_dim=3)
         angle = self.earth_angle(finite_array('t', t))
         shape = np.broadcast_shapes(angle.shape, position.shape[:-1])
         position, angle = np.broadcast_to(position, shape + (3,)), np.broadcast_to(angle, shape)
-        return rotate_z(self.field_ecef(rotate_z(position, angle)), -angle)
+        evaluate = {'ppigrf': self.field_ecef, 'expansion': self.expansion_ecef}[method]
+        return rotate_z(evaluate(rotate_z(position, angle)), -angle)
 
     def as_dict(self) -> dict:
         return {'field_model': 'igrf', 'igrf_epoch_utc': self.epoch.isoformat(),
@@ -165,10 +279,11 @@ class IgrfModel:
                 'igrf_table_step_s': self.table_step, 'igrf_earth_rate_radps': self.earth_rate}
 
 
-def orbit_frame_field(model: IgrfModel, t, position_eci, velocity_eci) -> np.ndarray:
-    """IGRF (T), (..., 3) in the orbit frame of (r, v) (``field.orbit_frame_from_eci``) at times t (s)."""
+def orbit_frame_field(model: IgrfModel, t, position_eci, velocity_eci, method: str = 'ppigrf') -> np.ndarray:
+    """IGRF (T), (..., 3) in the orbit frame of (r, v) (``field.orbit_frame_from_eci``) at times t
+    (s); ``method`` as in :meth:`IgrfModel.field_eci`."""
     frame = geomag.orbit_frame_from_eci(position_eci, velocity_eci)
-    return np.einsum('...ij,...j->...i', frame, model.field_eci(position_eci, t))
+    return np.einsum('...ij,...j->...i', frame, model.field_eci(position_eci, t, method))
 
 
 class IgrfCircularOrbitField:

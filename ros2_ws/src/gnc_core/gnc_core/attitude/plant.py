@@ -342,12 +342,13 @@ def orbit_field(t, position_eci, velocity_eci, orbit: OrbitConfig):
     of its pole beta_m - pi/2 + earth_rate t) in the orbit frame of (r, v)
     (``orbit_frame_from_eci``), and the orbit frame's rate |r x v| / r^2 about -y_O (its
     rotation about x_O, from out-of-plane forces, is neglected: ~1e-7 rad/s for J2). With
-    ``orbit.igrf`` the field is the IGRF at those positions instead (``igrf.orbit_frame_field``:
-    one ppigrf call, ~10 ms, per call of this function)."""
+    ``orbit.igrf`` the field is the IGRF at those positions instead (``igrf.orbit_frame_field``
+    with gnc_core's own evaluation of the expansion, ~0.2 ms a call, not ppigrf's ~10 ms)."""
     r = np.asarray(position_eci, dtype=float)
     v = np.asarray(velocity_eci, dtype=float)
-    if orbit.igrf is not None:       # the IGRF at those positions (one ppigrf call for the stages)
-        b_orbit = igrf_field.orbit_frame_field(orbit.igrf, np.asarray(t, dtype=float), r, v)
+    if orbit.igrf is not None:       # the IGRF at those positions, all of them in one batch
+        b_orbit = igrf_field.orbit_frame_field(orbit.igrf, np.asarray(t, dtype=float), r, v,
+                                               method='expansion')
     else:
         frame = geomag.orbit_frame_from_eci(r, v)
         b_eci = geomag.field_eci(r, t, orbit.beta_m_rad, orbit.model)
