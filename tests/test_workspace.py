@@ -4,6 +4,8 @@ from __future__ import annotations
 
 import math
 
+import numpy as np
+
 import pytest
 from ament_index_python.packages import get_package_prefix
 
@@ -43,6 +45,43 @@ def test_flatten_and_yaml_round_the_same_fields():
     assert 'frame_id: body\n' in text and '  y: -2.0\n' in text and '- true\n' in text
     import yaml
     assert yaml.safe_load(text)['saturated'] == [False, True, False]
+
+
+def test_compiled_flattener_gives_flattens_rows_exactly():
+    """msgconv.flattener (the recorder's per-type compiled row) against the generic flatten on
+    messages with every field set (numpy arrays, bools, strings, nested): the same columns in the
+    same order, the same values and Python types; variable-length types fall back to flatten."""
+    from gnc_msgs.msg import AttitudeState, ClockStatus, DipoleCommand, OrbitState
+    from sensor_msgs.msg import Imu, MagneticField
+    rng = np.random.default_rng(5)
+
+    def filled(msg_type):
+        msg = msg_type()
+        for name, kind in msg_type.get_fields_and_field_types().items():
+            value = getattr(msg, name)
+            if msgconv.is_message(value):
+                setattr(msg, name, filled(type(value)))
+            elif kind == 'double':
+                setattr(msg, name, float(rng.normal()))
+            elif kind.startswith('double['):
+                setattr(msg, name, rng.normal(size=len(value)))
+            elif kind.startswith('boolean['):
+                setattr(msg, name, [bool(b) for b in rng.integers(0, 2, len(value))])
+            elif kind in ('int32', 'uint32'):
+                setattr(msg, name, int(rng.integers(0, 1000)))
+            elif kind == 'string':
+                setattr(msg, name, 'body, "x"')
+        return msg
+
+    for msg_type in (AttitudeState, DipoleCommand, OrbitState, Imu, MagneticField):
+        read = msgconv.flattener(msg_type)
+        assert read is not msgconv.flatten
+        for _ in range(5):
+            msg = filled(msg_type)
+            got, want = read(msg), msgconv.flatten(msg)
+            assert list(got.items()) == list(want.items())
+            assert [type(v) for v in got.values()] == [type(v) for v in want.values()]
+    assert msgconv.flattener(ClockStatus) is msgconv.flatten      # sequence<string> waiting_for
 
 
 def test_yaml_of_non_finite_floats_is_valid_yaml():

@@ -9,7 +9,7 @@ from __future__ import annotations
 
 import importlib
 import math
-from typing import Any, Iterator
+from typing import Any, Callable, Iterator
 
 import numpy as np
 
@@ -118,6 +118,50 @@ def _flatten_into(row: dict[str, Any], key: str, value: Any) -> None:
             _flatten_into(row, f'{key}.{index}', item)
     else:
         row[key] = value
+
+
+# Field types the compiled flattener reads directly: rosidl gives Python scalars for them (numpy
+# scalars inside fixed-size numeric arrays, hence the cast there, as ``to_plain``'s ``.item()``).
+_NUMERIC_CASTS = {'float': 'float', 'double': 'float', 'int8': 'int', 'uint8': 'int', 'int16': 'int',
+                  'uint16': 'int', 'int32': 'int', 'uint32': 'int', 'int64': 'int', 'uint64': 'int'}
+_PLAIN_SCALARS = {'boolean', 'string', 'wstring'}
+
+
+def _columns(msg_type, expr: str, key: str, out: list[tuple[str, str]]) -> bool:
+    """Append (column, Python expression) for every leaf of ``msg_type`` reached by ``expr``, in
+    ``flatten``'s order; False for a type it does not cover (sequences, octet/char fields)."""
+    for name, type_name in msg_type.get_fields_and_field_types().items():
+        base, _, size = type_name.partition('[')
+        count = int(size[:-1]) if size else None
+        if size and not size[:-1].isdigit() or base.startswith('sequence'):
+            return False                      # variable length: the columns depend on the message
+        elements = [(f'{expr}.{name}', f'{key}{name}')] if count is None else \
+            [(f'{expr}.{name}[{i}]', f'{key}{name}.{i}') for i in range(count)]
+        for element_expr, column in elements:
+            if base in _NUMERIC_CASTS:
+                out.append((column, f'{_NUMERIC_CASTS[base]}({element_expr})' if count else element_expr))
+            elif base in _PLAIN_SCALARS:
+                out.append((column, element_expr))
+            elif '/' in base:
+                if not _columns(import_message_type(base), element_expr, f'{column}.', out):
+                    return False
+            else:
+                return False
+    return True
+
+
+def flattener(msg_type) -> Callable[[Any], dict[str, Any]]:
+    """``flatten`` for messages of ``msg_type``, compiled once for the type: one generated function
+    building the row as a dict literal of attribute reads (the recorder's per-message cost; the
+    generic walk introspects every field of every message). Types with variable-length fields
+    get the generic ``flatten``."""
+    columns: list[tuple[str, str]] = []
+    if not _columns(msg_type, 'msg', '', columns):
+        return flatten
+    source = 'def read(msg):\n    return {' + ', '.join(f'{c!r}: {e}' for c, e in columns) + '}\n'
+    namespace: dict[str, Any] = {'float': float, 'int': int}
+    exec(compile(source, f'<flattener {msg_type.__name__}>', 'exec'), namespace)  # noqa: S102
+    return namespace['read']
 
 
 def stamp_ns(msg: Any) -> int:

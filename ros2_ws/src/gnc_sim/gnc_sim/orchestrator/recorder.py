@@ -30,6 +30,7 @@ class CsvSink:
         self.dropped_columns: set[str] = set()
         self._handle = open(path, 'w', newline='')
         self._writer: csv.DictWriter | None = None
+        self._columns: set[str] = set()
 
     def write(self, row: dict[str, Any]) -> None:
         """Append a row; keys missing from the header are dropped (and remembered)."""
@@ -37,9 +38,9 @@ class CsvSink:
             self._writer = csv.DictWriter(self._handle, fieldnames=list(row), restval='',
                                           extrasaction='ignore', lineterminator='\n')
             self._writer.writeheader()
-        extra = row.keys() - set(self._writer.fieldnames)
-        if extra:
-            self.dropped_columns |= extra
+            self._columns = set(row)
+        if row.keys() != self._columns:           # the usual row has exactly the header's keys
+            self.dropped_columns |= row.keys() - self._columns
         self._writer.writerow(row)
         self.rows.append(row)
 
@@ -149,7 +150,8 @@ class Recorder:
         events = SubscriptionEventCallbacks(matched=self._on_matched(spec.topic),
                                             incompatible_qos=self._on_incompatible(spec.topic))
         self._subscriptions.append(self.node.create_subscription(
-            msg_type, spec.topic, self._on_message(sink), qos, event_callbacks=events))
+            msg_type, spec.topic, self._on_message(sink, msgconv.flattener(msg_type)), qos,
+            event_callbacks=events))
 
     def _on_matched(self, topic: str) -> Callable:
         def callback(status) -> None:
@@ -173,9 +175,10 @@ class Recorder:
                   if s.dropped_columns]
         return notes
 
-    def _on_message(self, sink: CsvSink) -> Callable:
+    def _on_message(self, sink: CsvSink, flatten: Callable) -> Callable:
+        """The topic's callback: the row by ``flatten`` (``msgconv.flattener`` of its type)."""
         def callback(msg) -> None:
-            sink.write(msgconv.flatten(msg))
+            sink.write(flatten(msg))
             self.last_message_monotonic = time.monotonic()
         return callback
 
