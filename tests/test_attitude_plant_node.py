@@ -255,3 +255,57 @@ def test_orbit_from_an_orbit_state_matches_the_parameter_orbit(tmp_path, ros_env
         assert np.allclose(omega, reference.omega, rtol=0, atol=tol_omega), k
         assert np.allclose(q, reference.quaternion, rtol=0, atol=tol_q), k
         assert np.allclose(b, reference.field_body(k * 0.2), rtol=0, atol=tol_b), k
+
+
+def test_sensor_topics_are_sent_on_demand_and_a_late_subscriber_gets_every_sample(tmp_path, ros_env,
+                                                                                 ros_domain):
+    """The plant sends /attitude/magnetic_field only once something subscribes
+    (gnc_sim.on_demand), then the samples kept before that (up to DATA_QOS depth) and every later
+    one: a subscriber created at t = 2 s of a 4 s run receives each stamp 0..4 s exactly once, in
+    order, each equal to the field of the /attitude/state of the same stamp (ideal sensors). A
+    plant that merely skipped unread publishes would lose the first 2 s."""
+    from geometry_msgs.msg import Vector3
+    from gnc_msgs.msg import AttitudeState, DipoleCommand
+    from sensor_msgs.msg import MagneticField
+
+    from gnc_sim import lockstep
+    states, fields = {}, []
+
+    def on_tick(t_ns):
+        if t_ns == 2 * NS and not late:
+            late.append(tester.node.create_subscription(
+                MagneticField, '/attitude/magnetic_field',
+                lambda msg: fields.append((stamp_ns(msg), vec(msg.magnetic_field))), lockstep.DATA_QOS))
+        return t_ns in states
+
+    late = []
+    tester = GraphTester(ros_domain.domain_id, on_tick)
+    cmd_pub = tester.node.create_publisher(DipoleCommand, '/attitude/dipole_command',
+                                           lockstep.DATA_QOS)
+
+    def on_state(msg):
+        t = stamp_ns(msg)
+        states[t] = vec(msg.magnetic_field_body_t)
+        cmd = DipoleCommand()
+        cmd.header.stamp = msg.header.stamp
+        cmd.dipole_body_am2 = Vector3(x=0.5, y=-0.3, z=0.2)
+        cmd_pub.publish(cmd)
+        if tester.participant.pending_ns == t:
+            tester.participant.ack(t)
+
+    tester.node.create_subscription(AttitudeState, '/attitude/state', on_state, lockstep.DATA_QOS)
+    try:
+        with Processes(tmp_path, ros_env) as procs:
+            procs.start('attitude_plant', 'attitude_plant', None, CASE_B)
+            clock = procs.start('sim_clock', 'gnc_sim', 'sim_clock',
+                                clock_params(4.0, ['attitude_plant', 'tester']))
+            tester.spin_until(lambda: clock.poll() is not None, 40.0, 'the clock to finish')
+            assert clock.returncode == 0, procs.log('sim_clock') + procs.log('attitude_plant')
+            tester.spin_until(lambda: len(fields) >= 21, 10.0, 'the last field sample')
+    finally:
+        tester.close()
+    expected = [k * 200_000_000 for k in range(21)]
+    assert sorted(states) == expected
+    assert [t for t, _ in fields] == expected
+    for t, b in fields:
+        assert b == states[t], t

@@ -15,6 +15,8 @@ Topics (all DATA_QOS: reliable, transient-local):
   ``/attitude/gyro`` (sensor_msgs/Imu: angular_velocity = omega + bias + noise with its covariance;
   orientation_covariance[0] = linear_acceleration_covariance[0] = -1, "no data", as the message
   defines); ideal (= truth) with the default zero sigma, bias and coupling (:mod:`.instruments`);
+  these three are sent only once something subscribes (``gnc_sim.on_demand``: the samples before
+  that, the last DATA_QOS depth of them, are sent when it does; the noise is drawn every tick);
 - duty cycling (``duty_off_s`` > 0): the coils are off over [t_k - duty_off_s, t_k) before each
   control instant t_k; the tick is integrated in two pieces split at the switching instant;
 - subscribes ``/attitude/dipole_command`` (gnc_msgs/DipoleCommand, stamped with the state it
@@ -61,7 +63,7 @@ from rclpy.node import Node
 
 from gnc_core.attitude import plant, sensors
 from gnc_core.detumble import laws, sampled
-from gnc_sim import lockstep
+from gnc_sim import lockstep, on_demand
 from gnc_sim.attitude_plant_params import describe_field_model, plant_config
 
 from . import instruments
@@ -98,18 +100,6 @@ class AttitudePlant(Node):
                          'orbit': 0}
         self._state = AttitudeState()
         self._state.header.frame_id = 'body'
-        self._field = MagneticField()
-        self._field.header.frame_id = 'body'
-        self._magnetometer = MagneticField()
-        self._magnetometer.header.frame_id = 'body'
-        self._magnetometer.magnetic_field_covariance = sensors.covariance_row_major(
-            c['sensors'].magnetometer_sigma_t)
-        self._gyro = Imu()
-        self._gyro.header.frame_id = 'body'
-        self._gyro.angular_velocity_covariance = sensors.covariance_row_major(
-            c['sensors'].gyro_sigma_radps)
-        self._gyro.orientation_covariance[0] = -1.0           # no orientation estimate
-        self._gyro.linear_acceleration_covariance[0] = -1.0   # no accelerometer
         self._applied = DipoleCommand()
         self._applied.header.frame_id = 'body'
         self.orbit_mode = c['orbit_source'] == 'orbit_state'
@@ -120,10 +110,7 @@ class AttitudePlant(Node):
             self.create_subscription(OrbitState, c['orbit_state_topic'], self._on_orbit,
                                      lockstep.DATA_QOS)
         self._state_pub = self.create_publisher(AttitudeState, STATE_TOPIC, lockstep.DATA_QOS)
-        self._field_pub = self.create_publisher(MagneticField, FIELD_TOPIC, lockstep.DATA_QOS)
-        self._magnetometer_pub = self.create_publisher(MagneticField, MAGNETOMETER_TOPIC,
-                                                       lockstep.DATA_QOS)
-        self._gyro_pub = self.create_publisher(Imu, GYRO_TOPIC, lockstep.DATA_QOS)
+        self._create_sensor_publishers(MagneticField, Imu)
         self._applied_pub = self.create_publisher(DipoleCommand, APPLIED_TOPIC, lockstep.DATA_QOS)
         self.create_subscription(DipoleCommand, COMMAND_TOPIC, self._on_command, lockstep.DATA_QOS)
         self.participant = lockstep.LockstepParticipant(self, self._on_tick)
@@ -303,33 +290,45 @@ class AttitudePlant(Node):
             self.get_logger().error(f'{text} [{kind}: {count} so far]')
 
     # -- output --------------------------------------------------------------------------------
+    def _create_sensor_publishers(self, MagneticField, Imu) -> None:
+        """The field, magnetometer and gyro topics, sent only while subscribed
+        (``gnc_sim.on_demand``: most graphs read /attitude/state alone, and three unread publishes
+        were ~40 % of the plant's tick); a late subscriber still gets the last DATA_QOS depth."""
+        sigma = self.config['sensors']
+        self._field_pub = on_demand.OnDemandPublisher(self, MagneticField, FIELD_TOPIC,
+                                                      lockstep.DATA_QOS, _fill_field)
+        self._field_pub.msg.header.frame_id = 'body'
+        self._magnetometer_pub = on_demand.OnDemandPublisher(self, MagneticField, MAGNETOMETER_TOPIC,
+                                                             lockstep.DATA_QOS, _fill_field)
+        mag = self._magnetometer_pub.msg
+        mag.header.frame_id = 'body'
+        mag.magnetic_field_covariance = sensors.covariance_row_major(sigma.magnetometer_sigma_t)
+        self._gyro_pub = on_demand.OnDemandPublisher(self, Imu, GYRO_TOPIC, lockstep.DATA_QOS,
+                                                     _fill_gyro)
+        gyro = self._gyro_pub.msg
+        gyro.header.frame_id = 'body'
+        gyro.angular_velocity_covariance = sensors.covariance_row_major(sigma.gyro_sigma_radps)
+        gyro.orientation_covariance[0] = -1.0           # no orientation estimate
+        gyro.linear_acceleration_covariance[0] = -1.0   # no accelerometer
+
     def _publish(self) -> None:
         t_ns = self.model.t_ns
-        t_s = t_ns / lockstep.NS_PER_S
         omega = self.model.omega
-        q = self.model.quaternion
-        b = self.model.field_body(t_s)
+        b = self.model.field_body(t_ns / lockstep.NS_PER_S)
         msg = self._state
         lockstep.time_msg(t_ns, msg.header.stamp)
-        msg.q_orbit_to_body.x, msg.q_orbit_to_body.y, msg.q_orbit_to_body.z, \
-            msg.q_orbit_to_body.w = (float(v) for v in q)
+        q = msg.q_orbit_to_body
+        q.x, q.y, q.z, q.w = self.model.quaternion.tolist()
         w = msg.angular_velocity_body_radps
-        w.x, w.y, w.z = (float(v) for v in omega)
+        w.x, w.y, w.z = omega.tolist()
         f = msg.magnetic_field_body_t
-        f.x, f.y, f.z = (float(v) for v in b)
-        field = self._field
-        field.header.stamp = msg.header.stamp
-        field.magnetic_field.x, field.magnetic_field.y, field.magnetic_field.z = f.x, f.y, f.z
+        f.x, f.y, f.z = b_list = b.tolist()
         self._state_pub.publish(msg)
-        self._field_pub.publish(field)
+        self._field_pub.publish(t_ns, b_list)
+        # measured every tick, read or not: the seeded noise streams advance one draw per tick
         b_meas, w_meas = self.instruments.measure(t_ns, b, omega, self.held)
-        mag, gyro = self._magnetometer, self._gyro
-        mag.header.stamp = gyro.header.stamp = msg.header.stamp
-        mag.magnetic_field.x, mag.magnetic_field.y, mag.magnetic_field.z = (float(v) for v in b_meas)
-        w = gyro.angular_velocity
-        w.x, w.y, w.z = (float(v) for v in w_meas)
-        self._magnetometer_pub.publish(mag)
-        self._gyro_pub.publish(gyro)
+        self._magnetometer_pub.publish(t_ns, b_meas.tolist())
+        self._gyro_pub.publish(t_ns, w_meas.tolist())
 
     def _publish_applied(self, stamp_ns: int, dipole: np.ndarray, saturated) -> None:
         msg = self._applied
@@ -338,6 +337,20 @@ class AttitudePlant(Node):
             (float(v) for v in dipole)
         msg.saturated = [bool(s) for s in saturated]
         self._applied_pub.publish(msg)
+
+
+def _fill_field(msg, t_ns: int, b) -> None:
+    """sensor_msgs/MagneticField sample: stamp and field (T, body)."""
+    lockstep.time_msg(t_ns, msg.header.stamp)
+    f = msg.magnetic_field
+    f.x, f.y, f.z = b
+
+
+def _fill_gyro(msg, t_ns: int, w) -> None:
+    """sensor_msgs/Imu sample: stamp and angular velocity (rad/s, body)."""
+    lockstep.time_msg(t_ns, msg.header.stamp)
+    a = msg.angular_velocity
+    a.x, a.y, a.z = w
 
 
 NODE_CLASS = AttitudePlant
