@@ -23,7 +23,7 @@ Topics (all DATA_QOS: reliable, transient-local):
   answers) and holds it (zero-order hold) from its stamp until the next one;
 - publishes ``/attitude/applied_dipole`` (gnc_msgs/DipoleCommand) once per accepted command: the
   dipole actually applied from that stamp on, with ``saturated`` set where the plant's own coil
-  limit clipped it.
+  limit clipped it (on demand, as the sensor topics).
 
 Orbit: ``orbit_source: parameters`` (default) takes the paper's circular orbit from the parameters
 (Eq. (5)); ``orbit_source: orbit_state`` takes the orbit from an orbit plant's gnc_msgs/OrbitState
@@ -100,8 +100,6 @@ class AttitudePlant(Node):
                          'orbit': 0}
         self._state = AttitudeState()
         self._state.header.frame_id = 'body'
-        self._applied = DipoleCommand()
-        self._applied.header.frame_id = 'body'
         self.orbit_mode = c['orbit_source'] == 'orbit_state'
         self._orbits: dict[int, tuple[np.ndarray, np.ndarray]] = {}   # stamp -> (r, v) ECI
         self._start_ns: int | None = None          # first tick, parked for its orbit state
@@ -111,7 +109,10 @@ class AttitudePlant(Node):
                                      lockstep.DATA_QOS)
         self._state_pub = self.create_publisher(AttitudeState, STATE_TOPIC, lockstep.DATA_QOS)
         self._create_sensor_publishers(MagneticField, Imu)
-        self._applied_pub = self.create_publisher(DipoleCommand, APPLIED_TOPIC, lockstep.DATA_QOS)
+        # read by few graphs (recorded on request): sent on demand like the sensor topics
+        self._applied_pub = on_demand.OnDemandPublisher(self, DipoleCommand, APPLIED_TOPIC,
+                                                        lockstep.DATA_QOS, _fill_applied)
+        self._applied_pub.msg.header.frame_id = 'body'
         self.create_subscription(DipoleCommand, COMMAND_TOPIC, self._on_command, lockstep.DATA_QOS)
         self.participant = lockstep.LockstepParticipant(self, self._on_tick)
         o = c['orbit']
@@ -331,12 +332,7 @@ class AttitudePlant(Node):
         self._gyro_pub.publish(t_ns, w_meas.tolist())
 
     def _publish_applied(self, stamp_ns: int, dipole: np.ndarray, saturated) -> None:
-        msg = self._applied
-        lockstep.time_msg(stamp_ns, msg.header.stamp)
-        msg.dipole_body_am2.x, msg.dipole_body_am2.y, msg.dipole_body_am2.z = \
-            (float(v) for v in dipole)
-        msg.saturated = [bool(s) for s in saturated]
-        self._applied_pub.publish(msg)
+        self._applied_pub.publish(stamp_ns, (dipole.tolist(), [bool(s) for s in saturated]))
 
 
 def _fill_field(msg, t_ns: int, b) -> None:
@@ -351,6 +347,15 @@ def _fill_gyro(msg, t_ns: int, w) -> None:
     lockstep.time_msg(t_ns, msg.header.stamp)
     a = msg.angular_velocity
     a.x, a.y, a.z = w
+
+
+def _fill_applied(msg, t_ns: int, applied) -> None:
+    """gnc_msgs/DipoleCommand as applied: stamp, dipole (A m^2, body), saturated axes."""
+    lockstep.time_msg(t_ns, msg.header.stamp)
+    dipole, saturated = applied
+    m = msg.dipole_body_am2
+    m.x, m.y, m.z = dipole
+    msg.saturated = saturated
 
 
 NODE_CLASS = AttitudePlant

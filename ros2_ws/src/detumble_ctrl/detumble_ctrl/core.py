@@ -88,14 +88,16 @@ def design(inertia, orbit, law: str, gain_nms: float = 0.0, gain_scale: float = 
 
 def check_state(omega, field, quaternion=None) -> str | None:
     """Why a measured state cannot be used (None if it can): NaN/inf, or no field."""
-    if not np.all(np.isfinite(omega)):
+    # math on the 3 or 4 numbers: numpy's per-call cost made this ~0.1 ms of every control tick
+    if not all(map(math.isfinite, omega)):
         return f'angular velocity is not finite ({np.asarray(omega).tolist()})'
-    if not np.all(np.isfinite(field)):
+    if not all(map(math.isfinite, field)):
         return f'magnetic field is not finite ({np.asarray(field).tolist()})'
-    if quaternion is not None and not np.all(np.isfinite(quaternion)):
+    if quaternion is not None and not all(map(math.isfinite, quaternion)):
         return f'quaternion is not finite ({np.asarray(quaternion).tolist()})'
-    if float(np.linalg.norm(field)) < MIN_FIELD_T:
-        return f'magnetic field is zero (|b| = {float(np.linalg.norm(field)):.3e} T < {MIN_FIELD_T} T)'
+    magnitude = math.sqrt(sum(float(v) * float(v) for v in field))
+    if magnitude < MIN_FIELD_T:
+        return f'magnetic field is zero (|b| = {magnitude:.3e} T < {MIN_FIELD_T} T)'
     return None
 
 
