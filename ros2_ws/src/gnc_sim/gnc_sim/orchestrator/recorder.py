@@ -42,6 +42,7 @@ class CsvSink:
         self.dropped_columns: set[str] = set()
         self._handle = open(path, 'w', newline='')
         self._writer: csv.DictWriter | None = None
+        self._columns: set[str] = set()
 
     def write(self, row: dict[str, Any]) -> None:
         """Append a row; keys missing from the header are dropped (and remembered)."""
@@ -49,9 +50,9 @@ class CsvSink:
             self._writer = csv.DictWriter(self._handle, fieldnames=list(row), restval='',
                                           extrasaction='ignore', lineterminator='\n')
             self._writer.writeheader()
-        extra = row.keys() - set(self._writer.fieldnames)
-        if extra:
-            self.dropped_columns |= extra
+            self._columns = set(row)
+        if row.keys() != self._columns:           # the usual row has exactly the header's keys
+            self.dropped_columns |= row.keys() - self._columns
         self._writer.writerow(row)
         self.rows.append(row)
 
@@ -246,6 +247,7 @@ class Recorder:
     def _on_message(self, route: Route) -> Callable:
         """The callback of one raw subscription: bytes -> bag (unchanged) and CSV row."""
         from rclpy.serialization import deserialize_message
+        flatten = msgconv.flattener(route.msg_type) if route.sink is not None else None
 
         def callback(data: bytes) -> None:
             log_ns = bag_mod.stamp_ns(data) if route.stamped else None
@@ -254,7 +256,7 @@ class Recorder:
             if route.channel is not None:
                 self._to_bag(route, log_ns, data)
             if route.sink is not None:
-                route.sink.write(msgconv.flatten(deserialize_message(data, route.msg_type)))
+                route.sink.write(flatten(deserialize_message(data, route.msg_type)))
             self.last_message_monotonic = time.monotonic()
         return callback
 
