@@ -21,10 +21,6 @@ SRC = Path(__file__).resolve().parent.parent / 'ros2_ws' / 'src'
 FLIGHT_PACKAGES = ('detumble_ctrl', 'nmpc_guidance', 'gnc_mission')
 PLANT_PACKAGES = ('orbit_plant', 'attitude_plant')
 CORE_FORBIDDEN = ('rclpy', 'rosidl', 'gnc_msgs', 'gnc_sim')
-# Cycles another change is untying right now (gnc_core.guidance: design <-> reference). Each
-# entry is the sorted tuple of a cycle's modules; delete the entry when that fix lands, and never
-# add one to make a new cycle pass.
-CYCLES_BEING_UNTIED = {('gnc_core.guidance.design', 'gnc_core.guidance.reference')}
 
 
 def package_modules(package: str) -> dict[str, Path]:
@@ -174,5 +170,5 @@ def test_the_cycle_finder_finds_a_cycle_through_three_modules():
 def test_gnc_core_module_imports_are_acyclic():
     graph = module_graph('gnc_core')
     assert 'gnc_core.detumble.simulate' in graph          # the graph was read at all
-    found = [c for c in cycles(graph) if c not in CYCLES_BEING_UNTIED]
+    found = cycles(graph)
     assert not found, 'import cycles in gnc_core: ' + '; '.join(' <-> '.join(c) for c in found)
