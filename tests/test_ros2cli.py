@@ -318,8 +318,10 @@ def test_run_of_an_unknown_executable_lists_the_package_executables(test_package
 
 @pytest.mark.parametrize('argv, name', [
     (['bag', 'record', '-a'], 'ros2 bag'),
-    (['param', 'list'], 'ros2 param'),
-    (['topic', 'pub', '/x', 'std_msgs/msg/String'], 'ros2 topic pub'),
+    (['param', 'load', '/plant', 'params.yaml'], 'ros2 param load'),
+    (['service', 'find', 'std_srvs/srv/Trigger'], 'ros2 service find'),
+    (['interface', 'proto', 'std_msgs/msg/String'], 'ros2 interface proto'),
+    (['action', 'list'], 'ros2 action'),
     (['node', 'info', '/talker'], 'ros2 node info'),
 ])
 def test_commands_outside_the_subset_exit_2_with_a_hint(argv, name):
@@ -331,7 +333,7 @@ def test_commands_outside_the_subset_exit_2_with_a_hint(argv, name):
 def test_help_lists_the_subset():
     top = ros2(dict(os.environ), '--help')
     assert top.returncode == 0
-    for command in ('node', 'run', 'topic'):
+    for command in ('interface', 'node', 'param', 'run', 'service', 'topic'):
         assert re.search(rf'^  {command} ', top.stdout, re.MULTILINE), top.stdout
     echo = ros2(dict(os.environ), 'topic', 'echo', '--help')
     assert echo.returncode == 0

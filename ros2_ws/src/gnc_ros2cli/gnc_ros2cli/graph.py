@@ -24,6 +24,10 @@ HIDDEN_NODE_PREFIX = '_ros2cli_'
 DEFAULT_SPIN_TIME_S = 0.5   # minimum discovery wait, as ros2cli's direct node
 SETTLE_S = 0.3              # the graph must have been unchanged this long
 DISCOVERY_MAX_S = 3.5       # > the Fast DDS announcement period (3 s)
+# Waits that end in "not found" (a node, a service): two announcement periods plus a margin,
+# since on a loaded machine a missed first exchange plus a late announcement exceeds 3.5 s
+# (seen here at load 10). Waiting longer only costs time when the thing really is absent.
+FIND_MAX_S = 7.0
 POLL_S = 0.05
 MAX_DOMAIN_ID = 232         # Fast DDS: larger ids give port numbers above 65535
 
@@ -78,7 +82,7 @@ class StopSignals:
 class CliNode:
     """A hidden node plus a single-threaded executor to spin it."""
 
-    def __init__(self) -> None:
+    def __init__(self, name: str | None = None) -> None:
         import rclpy
         from rclpy.executors import SingleThreadedExecutor
         from rclpy.signals import SignalHandlerOptions
@@ -86,7 +90,7 @@ class CliNode:
         self.stop_signals = StopSignals()
         try:
             rclpy.init(args=['ros2'], signal_handler_options=SignalHandlerOptions.NO)
-            self.node = rclpy.create_node(f'{HIDDEN_NODE_PREFIX}{os.getpid()}',
+            self.node = rclpy.create_node(name or f'{HIDDEN_NODE_PREFIX}{os.getpid()}',
                                           start_parameter_services=False, enable_rosout=False)
         except Exception as error:  # rclpy raises RCLError for a bad ROS_DOMAIN_ID and the like
             rclpy.try_shutdown()
@@ -118,6 +122,10 @@ class CliNode:
     def node_names(self) -> list[str]:
         """Fully qualified names of the nodes in the graph (this one included)."""
         return [join_name(ns, name) for name, ns in self.node.get_node_names_and_namespaces()]
+
+    def services(self) -> dict[str, list[str]]:
+        """Service name -> type names, as the graph has them now."""
+        return dict(self.node.get_service_names_and_types())
 
     def has_other_nodes(self) -> bool:
         return len(self.node.get_node_names_and_namespaces()) > 1
@@ -185,6 +193,56 @@ class CliNode:
                 warned = True
             self.spin_once()
 
+    def wait_for_node(self, full_name: str, timeout_s: float) -> bool:
+        """True once the node ``full_name`` is in the graph; False after ``timeout_s``."""
+        deadline = time.monotonic() + timeout_s
+        while full_name not in self.node_names():
+            if time.monotonic() >= deadline:
+                return False
+            self.spin_once()
+        return True
+
+    def wait_for_service(self, name: str, timeout_s: float) -> list[str] | None:
+        """Type names of service ``name`` once it is in the graph; None after ``timeout_s``."""
+        deadline = time.monotonic() + timeout_s
+        while True:
+            types = self.services().get(name)
+            if types:
+                return types
+            if time.monotonic() >= deadline:
+                return None
+            self.spin_once()
+
+    def call(self, srv_type, name: str, request, timeout_s: float | None = None,
+             ready_s: float = DISCOVERY_MAX_S):
+        """The response of service ``name`` to ``request``; CliError if none comes.
+
+        Waits up to ``ready_s`` for the server to match (a service seen in the graph may not
+        be matched yet), then up to ``timeout_s`` (None: until Ctrl-C) for the answer.
+        """
+        client = self.node.create_client(srv_type, name)
+        try:
+            if not self.wait_until(client.service_is_ready, ready_s):
+                raise CliError(f"Service '{name}' is not available (waited {ready_s} s)")
+            future = client.call_async(request)
+            if not self.wait_until(future.done, timeout_s):
+                raise CliError(f"No response from service '{name}' within {timeout_s} s")
+            if future.exception() is not None:
+                raise CliError(f"Exception while calling service '{name}': "
+                               f'{future.exception()!r}')
+            return future.result()
+        finally:
+            self.node.destroy_client(client)
+
+    def wait_until(self, condition: Callable[[], bool], timeout_s: float | None) -> bool:
+        """Spin until ``condition()``; False after ``timeout_s`` (None: until Ctrl-C)."""
+        deadline = None if timeout_s is None else time.monotonic() + timeout_s
+        while not condition():
+            if deadline is not None and time.monotonic() >= deadline:
+                return False
+            self.spin_once()
+        return True
+
 
 def check_domain_id(text: str) -> None:
     """CliError for a ROS_DOMAIN_ID Fast DDS cannot map to ports (it would exit the process)."""
@@ -208,9 +266,9 @@ def is_hidden_node(full_name: str) -> bool:
 
 
 @contextlib.contextmanager
-def cli_node() -> Iterator[CliNode]:
-    """A CliNode for the duration of one command; always shut down afterwards."""
-    node = CliNode()
+def cli_node(name: str | None = None) -> Iterator[CliNode]:
+    """A CliNode (hidden unless ``name`` is given) for one command; always shut down after."""
+    node = CliNode(name)
     try:
         yield node
     finally:

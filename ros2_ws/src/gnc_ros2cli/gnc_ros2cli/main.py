@@ -1,7 +1,8 @@
 """``ros2``: the subset of the ros2 command line this workspace provides where ros2cli is absent.
 
-Same syntax and output as the real commands for ``run``, ``topic list|echo|hz|info`` and
-``node list``; any other real command or verb exits 2 with a hint to install ros2cli.
+Same syntax and output as the real commands for ``run``, ``topic list|echo|hz|info|pub``,
+``node list``, ``service list|type|call``, ``param list|get|set|dump|describe`` and
+``interface list|show``; any other real command or verb exits 2 with a hint to install ros2cli.
 """
 
 from __future__ import annotations
@@ -11,7 +12,7 @@ import os
 import sys
 import textwrap
 
-from gnc_ros2cli import node, run, topic
+from gnc_ros2cli import interface, node, param, pub, run, service, topic
 from gnc_ros2cli.errors import (EXIT_INTERRUPTED, EXIT_USAGE, INSTALL_HINT, CliError, Stopped,
                                 not_available)
 
@@ -20,7 +21,10 @@ REAL_COMMANDS = ['action', 'bag', 'component', 'control', 'daemon', 'doctor', 'e
                  'extensions', 'interface', 'launch', 'lifecycle', 'multicast', 'node', 'param',
                  'pkg', 'run', 'security', 'service', 'topic', 'wtf']
 REAL_VERBS = {'topic': ['bw', 'delay', 'echo', 'find', 'hz', 'info', 'list', 'pub', 'type'],
-              'node': ['info', 'list']}
+              'node': ['info', 'list'],
+              'service': ['call', 'echo', 'find', 'info', 'list', 'type'],
+              'param': ['delete', 'describe', 'dump', 'get', 'list', 'load', 'set'],
+              'interface': ['list', 'package', 'packages', 'proto', 'show']}
 
 # command -> (help, {verb: (help, add_arguments, main)}) ; 'run' has no verbs.
 VERBS = {
@@ -31,9 +35,32 @@ VERBS = {
         'info': ('Print information about a topic', topic.add_info_arguments, topic.info_main),
         'list': ('Output a list of available topics', topic.add_list_arguments,
                  topic.list_main),
+        'pub': ('Publish a message to a topic', pub.add_pub_arguments, pub.pub_main),
     }),
     'node': ('Various node related sub-commands', {
         'list': ('Output a list of available nodes', node.add_list_arguments, node.list_main),
+    }),
+    'service': ('Various service related sub-commands', {
+        'call': ('Call a service', service.add_call_arguments, service.call_main),
+        'list': ('Output a list of available services', service.add_list_arguments,
+                 service.list_main),
+        'type': ("Output a service's type", service.add_type_arguments, service.type_main),
+    }),
+    'param': ('Various param related sub-commands', {
+        'describe': ('Show descriptive information about declared parameters',
+                     param.add_describe_arguments, param.describe_main),
+        'dump': ('Show all of the parameters of a node in a YAML file format',
+                 param.add_dump_arguments, param.dump_main),
+        'get': ('Get parameter', param.add_get_arguments, param.get_main),
+        'list': ('Output a list of available parameters', param.add_list_arguments,
+                 param.list_main),
+        'set': ('Set parameter', param.add_set_arguments, param.set_main),
+    }),
+    'interface': ('Show information about ROS interfaces', {
+        'list': ('List all interface types available', interface.add_list_arguments,
+                 interface.list_main),
+        'show': ('Output the interface definition', interface.add_show_arguments,
+                 interface.show_main),
     }),
 }
 RUN_HELP = 'Run a package specific executable'
@@ -51,7 +78,7 @@ def listing(entries: dict[str, str]) -> str:
 def top_epilog() -> str:
     commands = {'run': RUN_HELP, **{name: text for name, (text, _) in VERBS.items()}}
     note = ("This is the workspace's ros2 subset (package gnc_ros2cli) for machines without "
-            f'ros2cli. Other commands ({UNSUPPORTED}) and verbs (topic pub, ...): '
+            f'ros2cli. Other commands ({UNSUPPORTED}) and verbs (node info, param load, ...): '
             f'{INSTALL_HINT}.')
     return (listing(commands) + '\n' + textwrap.fill(note, 79)
             + '\n\nCall `ros2 <command> -h` for more detailed usage.')
@@ -105,8 +132,8 @@ def check_supported(argv: list[str]) -> None:
     if command not in VERBS:
         if command in REAL_COMMANDS:
             raise not_available(command)
-        raise CliError(f"ros2: unknown command '{command}'; this subset has: node, run, topic "
-                       '(see ros2 --help)', EXIT_USAGE)
+        raise CliError(f"ros2: unknown command '{command}'; this subset has: "
+                       f"{', '.join(sorted([*VERBS, 'run']))} (see ros2 --help)", EXIT_USAGE)
     _, verb = first_word(argv[index + 1:])
     if verb is None or verb in VERBS[command][1]:
         return

@@ -20,24 +20,25 @@ RELIABILITY = ['system_default', 'reliable', 'best_effort', 'best_available']
 DURABILITY = ['system_default', 'transient_local', 'volatile', 'best_available']
 
 
-def add_qos_arguments(parser: argparse.ArgumentParser) -> None:
-    parser.add_argument('--qos-profile', choices=PRESETS, default='sensor_data',
-                        help='Quality of service preset profile to subscribe with '
+def add_qos_arguments(parser: argparse.ArgumentParser, action: str = 'subscribe',
+                      default_profile: str = 'sensor_data') -> None:
+    """The ``--qos-*`` options; a publisher (``action='publish'``) does not adapt its policies."""
+    adapted = ', default: determined from the publishers' if action == 'subscribe' else ''
+    parser.add_argument('--qos-profile', choices=PRESETS, default=default_profile,
+                        help=f'Quality of service preset profile to {action} with '
                              '(default: %(default)s)')
     parser.add_argument('--qos-depth', metavar='N', type=int, default=None,
-                        help='Queue size setting to subscribe with (overrides depth value of '
+                        help=f'Queue size setting to {action} with (overrides depth value of '
                              '--qos-profile option)')
     parser.add_argument('--qos-history', choices=HISTORY, default=None,
-                        help='History of samples setting to subscribe with (overrides history '
+                        help=f'History of samples setting to {action} with (overrides history '
                              'value of --qos-profile option, default: keep_last)')
     parser.add_argument('--qos-reliability', choices=RELIABILITY, default=None,
-                        help='Quality of service reliability setting to subscribe with '
-                             '(overrides reliability value of --qos-profile option, default: '
-                             'determined from the publishers)')
+                        help=f'Quality of service reliability setting to {action} with '
+                             f'(overrides reliability value of --qos-profile option{adapted})')
     parser.add_argument('--qos-durability', choices=DURABILITY, default=None,
-                        help='Quality of service durability setting to subscribe with '
-                             '(overrides durability value of --qos-profile option, default: '
-                             'determined from the publishers)')
+                        help=f'Quality of service durability setting to {action} with '
+                             f'(overrides durability value of --qos-profile option{adapted})')
 
 
 def explicit_qos(args: argparse.Namespace) -> bool:
