@@ -195,23 +195,12 @@ class CliNode:
 
     def wait_for_node(self, full_name: str, timeout_s: float) -> bool:
         """True once the node ``full_name`` is in the graph; False after ``timeout_s``."""
-        deadline = time.monotonic() + timeout_s
-        while full_name not in self.node_names():
-            if time.monotonic() >= deadline:
-                return False
-            self.spin_once()
-        return True
+        return self.wait_until(lambda: full_name in self.node_names(), timeout_s)
 
     def wait_for_service(self, name: str, timeout_s: float) -> list[str] | None:
         """Type names of service ``name`` once it is in the graph; None after ``timeout_s``."""
-        deadline = time.monotonic() + timeout_s
-        while True:
-            types = self.services().get(name)
-            if types:
-                return types
-            if time.monotonic() >= deadline:
-                return None
-            self.spin_once()
+        self.wait_until(lambda: name in self.services(), timeout_s)
+        return self.services().get(name)
 
     def call(self, srv_type, name: str, request, timeout_s: float | None = None,
              ready_s: float = DISCOVERY_MAX_S):

@@ -25,7 +25,7 @@ STRING_TYPES = {'string', 'wstring'}
 # 'sequence<double, 3>' (at most 3), 'sequence<double>', 'double[3]' (exactly 3): element, size.
 _CONTAINER = re.compile(r'^sequence<(?P<seq>[^,>]+)(,\s*(?P<max>\d+))?>$|'
                         r'^(?P<arr>[^\[]+)\[(?P<fixed>\d+)\]$')
-_BOUNDED_STRING = re.compile(r'^(w?string)<=\d+$')
+_BOUNDED_STRING = re.compile(r'^(w?string)<=(\d+)$')
 
 
 class FieldError(ValueError):
@@ -104,7 +104,11 @@ def scalar(path: str, type_name: str, value: Any) -> Any:
     if kind in STRING_TYPES:
         if isinstance(value, (dict, list)):
             raise FieldError(path, f'expected a string, got {value!r}')
-        return value if isinstance(value, str) else str(value)   # `data: 3` means '3'
+        text = value if isinstance(value, str) else str(value)   # `data: 3` means '3'
+        bound = _BOUNDED_STRING.match(type_name)
+        if bound and len(text) > int(bound.group(2)):   # else a bare error when it is sent
+            raise FieldError(path, f'{type_name} takes at most {bound.group(2)} characters')
+        return text
     return value                                           # octet, char: the setter checks
 
 
