@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import os
 import re
+import signal
 import time
 from pathlib import Path
 
@@ -289,6 +290,24 @@ def test_topic_pub_times_publishes_that_many_at_the_rate(graph):
         stop(echo)
 
 
+@pytest.mark.ros
+def test_topic_pub_without_once_publishes_at_the_rate_until_ctrl_c(ros_env):
+    pub = popen_ros2(ros_env, 'topic', 'pub', '/cli_test/stream', 'std_msgs/msg/String',
+                     'data: hi', '-r', '10')
+    try:
+        lines = LineReader(pub.stdout)
+        assert lines.next_line(timeout_s=20.0) == 'publisher: beginning loop\n'  # no wait: -w 0
+        for k in (1, 2):
+            assert lines.next_line(timeout_s=5.0) == \
+                f"publishing #{k}: std_msgs.msg.String(data='hi')\n"
+            assert lines.next_line(timeout_s=5.0) == '\n'
+        pub.send_signal(signal.SIGINT)
+        assert pub.wait(timeout=10) == 130
+        assert 'Traceback' not in pub.stderr.read()
+    finally:
+        stop(pub)
+
+
 @pytest.mark.parametrize('args, code, error', [
     (['/x', 'gnc_msgs/msg/DipoleCommand', '{saturated: [1, true, false]}'], 1,
      "Failed to populate field: field 'saturated.0': expected true or false, got 1"),
@@ -381,8 +400,8 @@ def test_yaml_values_fill_nested_fields_with_ros2cli_conversions():
 
 def test_param_dump_layout_and_set_answers():
     text = param.dump_text('/n', [('b', 1.5), ('a.y', [1, 2]), ('a.x', 'on')])
-    assert text == "/n:\n  ros__parameters:\n    a:\n      x: 'on'\n      y:\n      - 1\n      - 2\n" \
-                   '    b: 1.5\n'
+    assert text == ("/n:\n  ros__parameters:\n    a:\n      x: 'on'\n      y:\n      - 1\n"
+                    '      - 2\n    b: 1.5\n')
     from rcl_interfaces.msg import ParameterType, SetParametersResult
     assert param.set_result_text(SetParametersResult(successful=True)) == (
         'Set parameter successful', True)

@@ -1,4 +1,4 @@
-"""``ros2 interface list | show``: the installed interface definitions, as ros2interface prints them.
+"""``ros2 interface list | show``: the installed interface definitions, as ros2interface does.
 
 No ROS graph is involved: the interfaces are the ones the ament index lists under the resource
 type ``rosidl_interfaces`` (every package built with rosidl registers its ``msg/X.msg``,
