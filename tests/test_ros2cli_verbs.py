@@ -253,7 +253,9 @@ def test_topic_pub_once_is_received_by_an_echo(graph):
     topic = '/cli_test/dipole'
     echo = popen_ros2(graph, 'topic', 'echo', topic, '--once')
     try:
-        pub = ros2(graph, 'topic', 'pub', '--once', topic, 'gnc_msgs/msg/DipoleCommand',
+        # A generous bound on the wait for the echo (it ends as soon as the echo matches).
+        pub = ros2(graph, 'topic', 'pub', '--once', '--max-wait-time-secs', '20', topic,
+                   'gnc_msgs/msg/DipoleCommand',
                    '{header: {frame_id: body}, dipole_body_am2: {x: 1, y: -2.5e-3}, '
                    'saturated: [true, false, true]}')
         assert pub.returncode == 0, pub.stderr
@@ -278,8 +280,8 @@ def test_topic_pub_times_publishes_that_many_at_the_rate(graph):
     echo = popen_ros2(graph, 'topic', 'echo', topic, '--field', 'spacecraft')
     try:
         started = time.monotonic()
-        pub = ros2(graph, 'topic', 'pub', '-t', '3', '-r', '5', topic, 'gnc_msgs/msg/OrbitState',
-                   'spacecraft: servicer')
+        pub = ros2(graph, 'topic', 'pub', '-t', '3', '-r', '5', '--max-wait-time-secs', '20',
+                   topic, 'gnc_msgs/msg/OrbitState', 'spacecraft: servicer')
         assert pub.returncode == 0, pub.stderr
         assert time.monotonic() - started >= 2 * 0.2     # 3 messages at 5 Hz: 0.4 s at least
         assert [line.split(':')[0] for line in pub.stdout.splitlines()
@@ -288,6 +290,18 @@ def test_topic_pub_times_publishes_that_many_at_the_rate(graph):
         assert LineReader(echo.stdout).documents(3, timeout_s=10.0) == ['servicer\n'] * 3
     finally:
         stop(echo)
+
+
+@pytest.mark.ros
+def test_topic_pub_once_without_a_subscriber_waits_a_bounded_time_then_publishes(ros_env):
+    started = time.monotonic()
+    pub = ros2(ros_env, 'topic', 'pub', '--once', '--max-wait-time-secs', '1', '/cli_test/none',
+               'std_msgs/msg/String', 'data: alone')
+    assert pub.returncode == 0, pub.stderr
+    assert 1.0 <= time.monotonic() - started < 20.0
+    assert pub.stderr == ("WARNING: 0 matching subscription(s) on '/cli_test/none' after 1.0 s; "
+                          'publishing anyway\n')
+    assert "publishing #1: std_msgs.msg.String(data='alone')" in pub.stdout
 
 
 @pytest.mark.ros
