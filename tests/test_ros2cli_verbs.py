@@ -91,6 +91,12 @@ def test_service_list_and_type_show_the_clock_services(graph):
     assert unknown.returncode == 1 and unknown.stderr == "Unknown service '/clock/nope'\n"
 
 
+def ros2_stdin(env, text: str, *args: str):
+    import subprocess
+    return subprocess.run([ros2_executable(), *args], env=env, input=text, capture_output=True,
+                          text=True, timeout=60)
+
+
 def call(env, name: str, srv_type: str, request: str = '{}'):
     """The response repr of one ``ros2 service call`` (and a check of the request line)."""
     result = ros2(env, 'service', 'call', name, srv_type, request)
@@ -132,6 +138,10 @@ def test_service_call_pauses_steps_and_resumes_the_clock(graph):
     assert "success=False, message='the clock is running: pause it first" in running
     assert "success=True, message='paused at t=" in call(graph, '/clock/pause',
                                                          'std_srvs/srv/Trigger')
+    piped = ros2_stdin(graph, '{ticks: 0}\n', 'service', 'call', '/clock/step',
+                       'gnc_msgs/srv/StepClock', '--stdin')
+    assert piped.returncode == 0, piped.stderr
+    assert 'StepClock_Request(ticks=0)' in piped.stdout and 'ticks must be >= 1' in piped.stdout
 
 
 @pytest.mark.ros
@@ -358,7 +368,8 @@ def test_interface_show_prints_the_definition_with_nested_types_expanded():
     bare = ros2(dict(os.environ), 'interface', 'show', 'gnc_msgs/msg/OrbitState', '--no-comments')
     assert bare.stdout.splitlines() == [line for line in expected
                                         if line.strip() and not line.startswith('#')]
-    srv = ros2(dict(os.environ), 'interface', 'show', 'gnc_msgs/srv/StepClock', '--no-comments')
+    srv = ros2_stdin(dict(os.environ), 'gnc_msgs/srv/StepClock\n', 'interface', 'show', '-',
+                     '--no-comments')          # as `ros2 service type /clock/step | ...`
     assert srv.stdout == ('uint64 ticks\n---\nbool success\nstring message\n'
                           'builtin_interfaces/Time stamp\n\tint32 sec\n\tuint32 nanosec\n')
 
