@@ -117,22 +117,28 @@ class Loop:
         self.publisher.publish(msg)
 
 
+def wanted_subscriptions(args: argparse.Namespace, times: int) -> int:
+    """``-w N``; by default 1 when a fixed number of messages is sent (as ros2cli), else 0."""
+    if args.wait_matching_subscriptions is not None:
+        return args.wait_matching_subscriptions
+    return 1 if times else 0
+
+
 def pub_main(args: argparse.Namespace) -> int:
+    from builtin_interfaces.msg import Time
     if args.once and args.times:
         raise CliError('Cannot pass both -1 and -t <times>', EXIT_USAGE)
     times = 1 if args.once else args.times
     cls = message_class(args.message_type)
     text = sys.stdin.read() if args.stdin else args.values
-    from builtin_interfaces.msg import Time
     values.filled(cls, text, now=Time)   # bad YAML or fields fail before any ROS node starts
     with cli_node(args.node_name) as cli:
         topic = cli.expand(args.topic_name)
         publisher = cli.node.create_publisher(cls, topic, qos.profile_from_args(args),
                                               event_callbacks=incompatible_qos_callbacks())
         now = lambda: cli.node.get_clock().now().to_msg()  # noqa: E731
-        wanted = args.wait_matching_subscriptions
-        wait_for_subscriptions(cli, publisher, topic, (1 if times else 0) if wanted is None
-                               else wanted, args.max_wait_time_secs)
+        wait_for_subscriptions(cli, publisher, topic, wanted_subscriptions(args, times),
+                               args.max_wait_time_secs)
         print('publisher: beginning loop', flush=True)
         loop = Loop(publisher, lambda: values.filled(cls, text, now), args.print)
         loop()                      # the first one at once, not one period later
