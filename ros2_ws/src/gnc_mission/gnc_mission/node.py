@@ -54,6 +54,7 @@ class MissionManager(Node):
         self.counts = {'rejected_state': 0, 'old_state': 0}
         self._rates: dict[int, float] = {}       # stamp -> |omega| received, not yet used by a tick
         self._used: dict[int, float] = {}        # stamp -> |omega| of the recent ticks (for guidance's reports)
+        self._statuses: list = []                # guidance statuses stamped after the newest tick decided
         self._newest_ns: int | None = None
         self._msg_type = MissionPhase
         self._phase_pub = self.create_publisher(MissionPhase, PHASE_TOPIC, lockstep.DATA_QOS)
@@ -79,6 +80,10 @@ class MissionManager(Node):
         change = self.machine.on_attitude(t_ns, rate)
         if change is not None:
             self._publish(change)
+        due = [m for m in self._statuses if lockstep.stamp_to_ns(m.header.stamp) <= t_ns]
+        self._statuses = [m for m in self._statuses if lockstep.stamp_to_ns(m.header.stamp) > t_ns]
+        for msg in due:
+            self._decide_status(msg)
         return True
 
     # --- input ------------------------------------------------------------------------------------
@@ -104,6 +109,15 @@ class MissionManager(Node):
             self.participant.ack(stamp)
 
     def _on_status(self, msg) -> None:
+        """A guidance status is decided once this node has decided the tick of its stamp (so the
+        phase record, |omega| at that stamp included, does not depend on which arrived first)."""
+        newest = next(reversed(self._used), None)
+        if newest is None or lockstep.stamp_to_ns(msg.header.stamp) > newest:
+            self._statuses.append(msg)
+        else:
+            self._decide_status(msg)
+
+    def _decide_status(self, msg) -> None:
         stamp = lockstep.stamp_to_ns(msg.header.stamp)
         change = self.machine.on_guidance(stamp, msg.kind, bool(msg.fallback), msg.message, float(msg.predicted_miss_m),
                                           self._used.get(stamp, math.nan))
