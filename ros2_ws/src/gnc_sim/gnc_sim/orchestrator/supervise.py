@@ -121,6 +121,19 @@ def _stall(obs: Observation, status: dict[str, Any], when: str) -> Outcome | Non
                    STALL, waiting[0] if waiting else obs.clock)
 
 
+def last_progress(last_tick: float | None, clock_started: float | None,
+                  paused_seen: float | None, now: float) -> float:
+    """When the run last made progress, for the stall check: the newest of the last tick, the
+    clock's start and the last status that said "paused" (``now`` if none of them yet).
+
+    A paused clock is not a stall, and nor is the moment after a resume: the status saying
+    "running" can arrive before the next tick (two topics, no order between them), and the
+    time spent paused must not count as time without progress.
+    """
+    times = [t for t in (last_tick, clock_started, paused_seen) if t is not None]
+    return max(times) if times else now
+
+
 def exit_code(outcome: Outcome) -> int:
     """0 ok; 130 / 143 interrupted by SIGINT / SIGTERM; 1 any other failure."""
     if outcome.ok:
