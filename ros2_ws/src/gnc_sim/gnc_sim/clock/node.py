@@ -1,6 +1,8 @@
 """The sim clock node (``ros2 run gnc_sim sim_clock``): publishes /clock in lockstep, paced or
-fast mode, with pause / resume / step services and a status topic. The ROS shell around
-``gnc_sim.clock.core``; the protocol is in docs/clock-protocol.md.
+fast mode, with pause / resume / step services and a status topic, and the ROS 2 standard
+``simulation_interfaces`` services /step_simulation, /get_simulation_state and
+/set_simulation_state (``gnc_sim.clock.standard``). The ROS shell around ``gnc_sim.clock.core``;
+the protocol is in docs/clock-protocol.md.
 """
 
 from __future__ import annotations
@@ -14,7 +16,7 @@ from rclpy.node import Node
 from rclpy.parameter import Parameter
 
 from gnc_sim import lockstep
-from gnc_sim.clock import core
+from gnc_sim.clock import core, standard
 from gnc_sim.clock.core import format_time
 
 WATCHDOG_PERIOD_S = 0.05     # timeouts, resends, periodic status, exit [s of wall time]
@@ -43,6 +45,38 @@ def _steady() -> RclpyClock:
     return RclpyClock(clock_type=ClockType.STEADY_TIME)
 
 
+class _Later:
+    """A StepSimulation answer still to come: its response, the steps it waits for, and (once
+    the executor has tried to send it) the request's header to send it with."""
+
+    def __init__(self, response, pending: standard.PendingStep) -> None:
+        self.response = response
+        self.pending = pending
+        self.header = None
+
+
+def _answer_later(service, waiting: list):
+    """Let ``service``'s callback answer later by returning a ``_Later``.
+
+    The standard's StepSimulation answers once the steps are done, but a callback must not wait
+    (every tick and ack of this clock goes through the same executor), and rclpy's
+    EventsExecutor does not run coroutine callbacks. Both executors hand the callback's return
+    value to ``service.send_response(response, header)``: a ``_Later`` is parked there with its
+    header, and the clock sends the real answer with rclpy's own ``send_response`` when it is
+    known (``SimClock._settle_steps``). Returns that ``send_response``.
+    """
+    send = service.send_response
+
+    def send_or_park(response, header) -> None:
+        if isinstance(response, _Later):
+            response.header = header
+            waiting.append(response)
+        else:
+            send(response, header)
+    service.send_response = send_or_park
+    return send
+
+
 class SimClock(Node):
     """Publishes tick k of /clock at t_k = start + k * step; see the module docstring."""
 
@@ -60,6 +94,7 @@ class SimClock(Node):
         self._next_status_s = 0.0
         self._unknown_warned: set[str] = set()
         self._future_warned = False
+        self._steps_due: list[_Later] = []     # StepSimulation calls not answered yet
         self._make_interfaces()
         self.get_logger().info(self._describe())
 
@@ -89,9 +124,22 @@ class SimClock(Node):
         self.create_service(Trigger, lockstep.PAUSE_SERVICE, self._on_pause)
         self.create_service(Trigger, lockstep.RESUME_SERVICE, self._on_resume)
         self.create_service(StepClock, lockstep.STEP_SERVICE, self._on_step)
+        self._make_standard_services()
         self.create_timer(WATCHDOG_PERIOD_S, self._on_watchdog, clock=_steady())
         if not self.config.lockstep:
             self.create_timer(self._pump_period_s(), self._on_pump, clock=_steady())
+
+    def _make_standard_services(self) -> None:
+        """The ROS 2 standard simulation_interfaces services (docs/clock-protocol.md)."""
+        from simulation_interfaces.srv import (GetSimulationState, SetSimulationState,
+                                               StepSimulation)
+        step = self.create_service(StepSimulation, standard.STEP_SERVICE,
+                                   self._on_step_simulation)
+        self._send_step_answer = _answer_later(step, self._steps_due)
+        self.create_service(GetSimulationState, standard.GET_STATE_SERVICE,
+                            self._on_get_simulation_state)
+        self.create_service(SetSimulationState, standard.SET_STATE_SERVICE,
+                            self._on_set_simulation_state)
 
     def _pump_period_s(self) -> float:
         if self.config.mode == 'fast':
@@ -138,6 +186,7 @@ class SimClock(Node):
                 self._finish()
             else:
                 self._publish_ready(time.monotonic())
+            self._settle_steps()
         elif result in (core.UNKNOWN, core.FUTURE):
             self._odd_ack(result, msg)
         elif result == core.BAD_PERIOD:
@@ -164,6 +213,7 @@ class SimClock(Node):
 
     def _on_watchdog(self) -> None:
         now_s = time.monotonic()
+        self._settle_steps()       # (paced and fast mode, a failed run: answered from here)
         if self._exit_code is not None:
             self._maybe_exit(now_s)
             return
@@ -243,13 +293,57 @@ class SimClock(Node):
         return response
 
     def _log_service(self, what: str, response) -> None:
+        self._log_answer(what, response.success, response.message)
+
+    def _log_answer(self, what: str, ok: bool, message: str) -> None:
         # (rclpy wants one severity per call site.)
-        if response.success:
-            self.get_logger().info(f'{what}: {response.message}')
+        if ok:
+            self.get_logger().info(f'{what}: {message}')
         else:
-            self.get_logger().warn(f'{what} refused: {response.message}')
+            self.get_logger().warn(f'{what} refused: {message}')
         if self._exit_code is None:
             self._publish_status()
+
+    # -- the standard's services (simulation_interfaces) --------------------------------------
+
+    def _on_step_simulation(self, request, response):
+        code, message, pending = standard.begin_step(self.core, int(request.steps))
+        self._log_answer('step_simulation', code == standard.OK, message)
+        if pending is None:
+            return self._result(response, code, message)
+        self._publish_ready(time.monotonic())
+        return _Later(response, pending)     # answered by _settle_steps once the steps are done
+
+    def _settle_steps(self) -> None:
+        """Answer every StepSimulation call whose steps are done (or cannot be any more)."""
+        for later in list(self._steps_due):
+            outcome = standard.step_outcome(self.core, later.pending)
+            if outcome is None:
+                continue
+            self._steps_due.remove(later)
+            self._result(later.response, *outcome)
+            self._send_step_answer(later.response, later.header)
+            if outcome[0] != standard.OK:
+                self.get_logger().warn(f'step_simulation: {outcome[1]}')
+
+    def _on_get_simulation_state(self, _request, response):
+        response.state.state, message = standard.current_state(self.core)
+        return self._result(response, standard.OK, message)
+
+    def _on_set_simulation_state(self, request, response):
+        before = self.core.paused
+        code, message = standard.set_state(self.core, int(request.state.state), time.monotonic())
+        self._log_answer(f'set_simulation_state {standard.state_name(request.state.state)}',
+                         code == standard.OK, message)
+        if before and not self.core.paused:
+            self._publish_ready(time.monotonic())
+        return self._result(response, code, message)
+
+    @staticmethod
+    def _result(response, code: int, message: str):
+        response.result.result = code
+        response.result.error_message = '' if code == standard.OK else message
+        return response
 
 
 NODE_CLASS = SimClock
