@@ -1,4 +1,4 @@
-"""Command line: ``./gnc run [SCENARIO] [--out DIR] [--seed N] [--in-process] [--set NODE.PARAM=VALUE]``.
+"""Command line: ``./gnc run [SCENARIO] [--out DIR] [--seed N] [--in-process] [--paused] [--set NODE.PARAM=VALUE]``.
 
 Exit codes: 0 ok; 1 the run failed (results.json names the culprit); 2 bad scenario or usage
 (nothing was started); 130 / 143 interrupted by SIGINT / SIGTERM.
@@ -31,6 +31,10 @@ def parser() -> argparse.ArgumentParser:
                      "streams (overrides the scenario's)")
     run.add_argument('--in-process', action='store_true',
                      help='all nodes in this one process on one executor (same numbers)')
+    run.add_argument('--paused', action='store_true',
+                     help='start with the clock paused (everything connected, tick 0 not yet '
+                     'published) and wait for a client to resume or step it (the service names '
+                     'are printed)')
     run.add_argument('--no-progress', action='store_true', help='no progress lines on stderr')
     _add_set_option(run)
     check = verbs.add_parser('check', help='validate a scenario without starting anything')
@@ -84,7 +88,7 @@ def _run(args) -> int:
     from .run import run_scenario
     result = run_scenario(args.scenario, out=args.out, seed=args.seed,
                           in_process=args.in_process, progress=not args.no_progress,
-                          overrides=args.set)
+                          overrides=args.set, paused=args.paused)
     for warning in result.results.get('warnings', []):
         print(f'warning: {warning}', file=sys.stderr)
     print(results.summary(result.results), file=sys.stderr)

@@ -10,6 +10,7 @@ figures -> results.json.
 from __future__ import annotations
 
 import contextlib
+import dataclasses
 import datetime as dt
 import os
 import resource
@@ -37,6 +38,14 @@ CLOCK_TOPIC_TYPES = {'/clock': 'rosgraph_msgs/msg/Clock',
                      '/clock/status': 'gnc_msgs/msg/ClockStatus',
                      '/clock/ack': 'gnc_msgs/msg/TickAck'}
 RESUME_SERVICE = '/clock/resume'
+# What a paused start prints: how to go on (docs/clock-protocol.md, "Standard simulation control").
+PAUSED_HINT = ('clock paused at t={start} s (everything connected, tick 0 not yet published); '
+               'resume: ros2 service call /set_simulation_state '
+               "simulation_interfaces/srv/SetSimulationState '{{state: {{state: 1}}}}' "
+               '(or /clock/resume std_srvs/srv/Trigger); step N ticks: ros2 service call '
+               "/step_simulation simulation_interfaces/srv/StepSimulation '{{steps: N}}' "
+               "(or /clock/step gnc_msgs/srv/StepClock '{{ticks: N}}'); state: "
+               'ros2 service call /get_simulation_state simulation_interfaces/srv/GetSimulationState')
 LOOP_SPIN_S = 0.05           # longest wait of one executor turn [s]
 CHECK_INTERVAL_S = 0.1       # how often exits, status and stalls are checked [s]
 FLUSH_INTERVAL_S = 0.5       # how often the CSVs are flushed [s]
@@ -67,7 +76,8 @@ class RunResult:
 def run_scenario(scenario: str | os.PathLike | Scenario = 'demo',
                  out: str | os.PathLike | None = None, seed: int | None = None,
                  in_process: bool = False, progress: bool = True,
-                 stream: TextIO | None = None, overrides: list[str] | tuple[str, ...] = ()) -> RunResult:
+                 stream: TextIO | None = None, overrides: list[str] | tuple[str, ...] = (),
+                 paused: bool = False) -> RunResult:
     """Run a scenario (name, path or loaded Scenario); raises ScenarioError before any start.
 
     :param out: output folder (must not exist or be empty); default runs/<name>-<UTC stamp>.
@@ -75,9 +85,13 @@ def run_scenario(scenario: str | os.PathLike | Scenario = 'demo',
     :param in_process: all nodes in this process on one executor instead of one process each.
     :param progress: print progress (sim time, ticks/s, ETA) to ``stream`` (default stderr).
     :param overrides: ``NODE.PARAM=VALUE`` parameter overrides (``--set``; scenario.apply_overrides).
+    :param paused: leave the clock paused once everything is connected (``--paused``): nothing
+        ticks until a client resumes or steps it; no stall is declared meanwhile.
     """
     spec = scenario if isinstance(scenario, Scenario) else load_scenario(
         scenario, seed=seed, in_process=in_process, overrides=overrides)
+    if paused:    # the same as the clock's start_paused: true in the scenario
+        spec = dataclasses.replace(spec, clock=dataclasses.replace(spec.clock, start_paused=True))
     out_dir = Path(out) if out is not None else rundir.default_run_dir(spec)
     rundir.check_out_dir(out_dir)
     stream = stream or sys.stderr
@@ -92,7 +106,7 @@ def run_scenario(scenario: str | os.PathLike | Scenario = 'demo',
             return _run_in_process(spec, out_dir, params, lease, interrupts, stream, progress)
         from .hosts import ProcessHost
         run = _Run(spec, out_dir, params, lease, ProcessHost, interrupts,
-                   Progress(spec.clock.end_s, stream=stream, enabled=progress))
+                   Progress(spec.clock.end_s, stream=stream, enabled=progress), stream)
         return run.execute()
 
 
@@ -103,7 +117,8 @@ def _run_in_process(spec: Scenario, out_dir: Path, params: dict[str, Path], leas
     with _unredirected(stream) as progress_stream:
         with captured_output(out_dir / 'logs' / COMBINED_LOG):
             run = _Run(spec, out_dir, params, lease, InProcessHost, interrupts,
-                       Progress(spec.clock.end_s, stream=progress_stream, enabled=progress))
+                       Progress(spec.clock.end_s, stream=progress_stream, enabled=progress),
+                       progress_stream)
             result = run.execute()
     split_log(out_dir / 'logs' / COMBINED_LOG, out_dir, [n.name for n in spec.nodes])
     return result
@@ -170,8 +185,10 @@ class _Run:
     """The state of one run between start and results.json."""
 
     def __init__(self, spec: Scenario, out: Path, params: dict[str, Path], lease: DomainLease,
-                 host_type, interrupts: _Interrupts, progress: Progress) -> None:
+                 host_type, interrupts: _Interrupts, progress: Progress,
+                 stream: TextIO | None = None) -> None:
         self.spec = spec
+        self.stream = stream or sys.stderr
         self.out = out
         self.params = params
         self.interrupts = interrupts
@@ -183,6 +200,7 @@ class _Run:
         self.host_type = host_type
         self.clock_started: float | None = None
         self.clock_exit_seen: float | None = None
+        self.paused_seen: float | None = None   # when the clock last reported itself paused
 
     # -- the whole run --------------------------------------------------------------------
 
@@ -264,8 +282,10 @@ class _Run:
                 return outcome
             host.spin_once(LOOP_SPIN_S)
         self.clock_started = time.monotonic()
-        if self.spec.clock.start_paused:
-            return None                   # the scenario asks for a paused start: a person resumes
+        if self.spec.clock.start_paused:  # --paused, or the scenario's: a client resumes it
+            print(PAUSED_HINT.format(start=f'{self.spec.clock.start_s:.3f}'), file=self.stream,
+                  flush=True)
+            return None
         return self._resume(resume, host, deadline)
 
     def _resume(self, client, host, deadline: float) -> Outcome | None:
@@ -415,11 +435,14 @@ class _Run:
                  if name != clock and not (ended and code == 0)]
         if clock_code is not None and self.clock_exit_seen is None:
             self.clock_exit_seen = now
+        if (recorder.status or {}).get('paused'):
+            self.paused_seen = recorder.status_monotonic
         return Observation(
             now=now, clock=clock, sim_time_s=_sim_s(recorder), exits=exits,
             clock_exit=host.describe(clock), clock_exit_code=clock_code,
             status=recorder.status, interrupted=self.interrupts.received,
-            last_progress=recorder.last_tick_monotonic or self.clock_started or now,
+            last_progress=supervise.last_progress(recorder.last_tick_monotonic,
+                                                  self.clock_started, self.paused_seen, now),
             stall_timeout_s=self._stall_timeout(recorder),
             status_grace_over=self.clock_exit_seen is None
             or now - self.clock_exit_seen > STATUS_GRACE_S,
