@@ -33,6 +33,9 @@ scenario:
   - {topic: /servicer/applied_burn, type: gnc_msgs/msg/ImpulseCommand}        # the burns as the plant flies them
   - {topic: /guidance/status, type: gnc_msgs/msg/GuidanceStatus}
   - {topic: /guidance/timing, type: gnc_msgs/msg/GuidanceTiming, wall: true}   # wall-clock solve times, under wall/
+  # The bag holds the recorded topics only: bagging every topic subscribes the attitude plant's
+  # sensor topics (published only when read) and records /clock: the 0.2 s loop costs more (docs/mission-results.md)
+  bag: recorded
   figures: gnc_mission.figures:compute
   summary: [t95_orbits, tF_orbits, detumbled_s, design_time_s, reference_delta_v_mps, reference_t_final_s,
             final_distance_m, final_relative_speed_mps, total_delta_v_mps, delta_v_overhead_mps, hold_max_distance_m,
