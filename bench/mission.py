@@ -1,7 +1,7 @@
 """Mission benchmark (issue 8, Speed): the whole mission through the graph, multi-process and in-process,
 beside its two halves run alone in the same go, and where the time goes.
 
-    python bench/mission.py [--repeats 1] [--modes processes,in-process] [--end-s 24000] [--no-halves]
+    python bench/mission.py [--repeats 1] [--modes processes,in-process] [--end-s 24000] [--no-halves] [--halves-only]
 
 Each run is ``python -m gnc_sim.orchestrator run SCENARIO`` exactly as a user runs it. Per run, from
 its ``results.json``: wall time, real-time factor (sim time / wall time), ticks per second, and where
@@ -83,11 +83,12 @@ def _describe(label: str, row: dict) -> str:
             f'CPU s: {cpu}; guidance wall s: {decisions or "-"}')
 
 
-def run(repeats: int = 1, modes=MODES, end_s: float | None = None, halves: bool = True) -> dict:
+def run(repeats: int = 1, modes=MODES, end_s: float | None = None, halves: bool = True,
+        mission: bool = True) -> dict:
     print(f'uptime before: {uptime()}', flush=True)
     overrides = [] if end_s is None else [f'sim_clock.end_s={end_s}']
     medians = {}
-    plan = [('mission', mode, overrides) for mode in modes]
+    plan = [('mission', mode, overrides) for mode in modes] if mission else []
     if halves:
         plan += [(half, mode, ['sim_clock.end_s=600.0'] if end_s is not None else []) for half in HALVES
                  for mode in modes]
@@ -111,11 +112,12 @@ def main(argv=None) -> int:
     parser.add_argument('--modes', default=','.join(MODES), help=f'comma-separated, of {MODES}')
     parser.add_argument('--end-s', type=float, help="the mission's end [s] (default: the scenario's)")
     parser.add_argument('--no-halves', action='store_true', help='the mission only')
+    parser.add_argument('--halves-only', action='store_true', help='the two halves only')
     args = parser.parse_args(argv)
     modes = tuple(m for m in args.modes.split(',') if m)
     if args.repeats < 1 or not modes or any(m not in MODES for m in modes):
         parser.error(f'--repeats must be >= 1 and --modes of {MODES}')
-    run(args.repeats, modes, args.end_s, not args.no_halves)
+    run(args.repeats, modes, args.end_s, not args.no_halves, not args.halves_only)
     return 0
 
 
