@@ -34,6 +34,7 @@ import numpy as np
 
 from gnc_core.guidance import table1
 from gnc_core.orbit import elements as el
+from gnc_sim.offline_params import flatten
 from gnc_sim.orchestrator.rundir import node_parameters
 
 NS_PER_S = 1_000_000_000
@@ -51,16 +52,6 @@ def solve_times(run_dir: Path) -> list[float]:
     with open(path, newline='') as handle:
         return [float(row['wall_time_s']) for row in csv.DictReader(handle)
                 if row['kind'] in ('tracking', 'final', 'midcourse')]
-
-
-def _flat(params: dict, prefix: str = '') -> dict:
-    out = {}
-    for key, value in params.items():
-        if isinstance(value, dict):
-            out.update(_flat(value, f'{prefix}{key}.'))
-        else:
-            out[f'{prefix}{key}'] = value
-    return out
 
 
 def _stamp(row, field='header.stamp') -> float:
@@ -92,7 +83,7 @@ def reference_from_params(run_dir: Path):
     from gnc_core.orbit.constants import constants_by_name
     from nmpc_guidance import core
     from nmpc_guidance.node import build_reference
-    flat = _flat(node_parameters(run_dir, GUIDANCE_NODE))
+    flat = flatten(node_parameters(run_dir, GUIDANCE_NODE))
     constants = constants_by_name(str(flat.get('constants', 'standard')))
     config = core.GuidanceConfig(model=ProcessModel('first_order', constants, float(flat.get('burn_duration_s', 30.0))))
     params = dict(source=flat.get('reference.source', 'paper_example'), file=flat.get('reference.file', ''),
@@ -105,7 +96,7 @@ def reference_from_params(run_dir: Path):
 
 def compute(run_dir, records: Mapping[str, list]) -> dict[str, Any]:
     run_dir = Path(run_dir)
-    flat = _flat(node_parameters(run_dir, GUIDANCE_NODE))
+    flat = flatten(node_parameters(run_dir, GUIDANCE_NODE))
     figures: dict[str, Any] = {'process_model': str(flat.get('process_model', 'first_order'))}
     reference = reference_from_params(run_dir)
     mu = reference.mu
