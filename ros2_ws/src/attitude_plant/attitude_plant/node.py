@@ -293,8 +293,8 @@ class AttitudePlant(Node):
     # -- output --------------------------------------------------------------------------------
     def _create_sensor_publishers(self, MagneticField, Imu) -> None:
         """The field, magnetometer and gyro topics, sent only while subscribed
-        (``gnc_sim.on_demand``: most graphs read /attitude/state alone, and three unread publishes
-        were ~40 % of the plant's tick); a late subscriber still gets the last DATA_QOS depth."""
+        (``gnc_sim.on_demand``: most graphs read /attitude/state alone, and an unread publish
+        costs ~50 us a tick); a late subscriber still gets the last DATA_QOS depth of samples."""
         sigma = self.config['sensors']
         self._field_pub = on_demand.OnDemandPublisher(self, MagneticField, FIELD_TOPIC,
                                                       lockstep.DATA_QOS, _fill_field)
