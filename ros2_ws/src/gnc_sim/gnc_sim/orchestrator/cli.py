@@ -1,4 +1,5 @@
-"""Command line: ``./gnc run [SCENARIO] [--out DIR] [--seed N] [--in-process] [--set NODE.PARAM=VALUE]``.
+"""Command line: ``./gnc run [SCENARIO] [--out DIR] [--seed N] [--in-process] [--set NODE.PARAM=VALUE]
+[--foxglove [PORT]] [--foxglove-host HOST]``.
 
 Exit codes: 0 ok; 1 the run failed (results.json names the culprit); 2 bad scenario or usage
 (nothing was started); 130 / 143 interrupted by SIGINT / SIGTERM.
@@ -9,6 +10,7 @@ from __future__ import annotations
 import argparse
 import sys
 
+from .live import DEFAULT_HOST, DEFAULT_PORT, LiveViewError
 from .rundir import RunDirError
 from .scenario import ScenarioError, load_scenario, scenarios_dir
 
@@ -33,6 +35,7 @@ def parser() -> argparse.ArgumentParser:
                      help='all nodes in this one process on one executor (same numbers)')
     run.add_argument('--no-progress', action='store_true', help='no progress lines on stderr')
     _add_set_option(run)
+    _add_foxglove_options(run)
     check = verbs.add_parser('check', help='validate a scenario without starting anything')
     check.add_argument('scenario', nargs='?', default=DEFAULT_SCENARIO)
     _add_set_option(check)
@@ -48,6 +51,15 @@ def _add_set_option(verb: argparse.ArgumentParser) -> None:
                       "e.g. --set guidance.process_model=paper --set sim_clock.end_s=600)")
 
 
+def _add_foxglove_options(verb: argparse.ArgumentParser) -> None:
+    verb.add_argument('--foxglove', nargs='?', type=int, const=DEFAULT_PORT, metavar='PORT',
+                      help='serve the run live to the Foxglove app over its WebSocket protocol '
+                      f'on PORT (default {DEFAULT_PORT}; 0: any free port); docs/foxglove.md')
+    verb.add_argument('--foxglove-host', default=DEFAULT_HOST, metavar='HOST',
+                      help=f'address the live view binds to (default {DEFAULT_HOST}: this '
+                      'machine only)')
+
+
 def main(argv: list[str] | None = None) -> int:
     args = parser().parse_args(argv)
     try:
@@ -56,7 +68,7 @@ def main(argv: list[str] | None = None) -> int:
         if args.verb == 'check':
             return _check(args)
         return _run(args)
-    except (ScenarioError, RunDirError) as exc:
+    except (ScenarioError, RunDirError, LiveViewError) as exc:
         print(f'gnc {args.verb}: error: {exc}', file=sys.stderr)
         return USAGE_ERROR
 
@@ -84,7 +96,8 @@ def _run(args) -> int:
     from .run import run_scenario
     result = run_scenario(args.scenario, out=args.out, seed=args.seed,
                           in_process=args.in_process, progress=not args.no_progress,
-                          overrides=args.set)
+                          overrides=args.set, foxglove=args.foxglove,
+                          foxglove_host=args.foxglove_host)
     for warning in result.results.get('warnings', []):
         print(f'warning: {warning}', file=sys.stderr)
     print(results.summary(result.results), file=sys.stderr)

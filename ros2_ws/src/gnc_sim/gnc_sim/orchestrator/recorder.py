@@ -5,7 +5,8 @@ is the thin ROS shell: a node named ``recorder`` that takes every recorded or ba
 serialized CDR bytes (raw subscriptions), writes those bytes unchanged into its bag and, for a topic
 in ``scenario.record``, deserializes them once for the CSV row. It also subscribes to
 ``/clock/status`` and takes part in lockstep (so the clock cannot outrun it) or, in paced and fast
-mode, just counts ticks.
+mode, just counts ticks. With a live view (``--foxglove``, live.LiveView) each message's bytes are
+also forwarded to it, and each tick; without one the callbacks are the same as ever.
 """
 
 from __future__ import annotations
@@ -90,7 +91,8 @@ class Route:
 class Recorder:
     """ROS side of the recording; owns its node. Call ``subscribe`` once topic types are known."""
 
-    def __init__(self, context, params_file: Path, run_dir: Path, lockstep: bool) -> None:
+    def __init__(self, context, params_file: Path, run_dir: Path, lockstep: bool,
+                 live=None) -> None:
         from rclpy.node import Node
         self.node = Node('recorder', context=context,
                          cli_args=['--ros-args', '--params-file', str(params_file)])
@@ -110,20 +112,28 @@ class Recorder:
         self.status: dict[str, Any] | None = None
         self.status_monotonic: float | None = None
         self.backwards: list[tuple[int, int]] = []
+        self.live = live
         self._subscriptions = []
         self._status_subscription()
         self.participant = self._tick_source(lockstep)
 
     def _tick_source(self, lockstep: bool):
+        on_tick = self._on_tick if self.live is None else self._on_tick_live
         if lockstep:
             from gnc_sim.lockstep import LockstepParticipant
-            return LockstepParticipant(self.node, self._on_tick)
+            return LockstepParticipant(self.node, on_tick)
         from rclpy.qos import QoSProfile, ReliabilityPolicy
         from rosgraph_msgs.msg import Clock
         qos = QoSProfile(depth=RECORD_DEPTH, reliability=ReliabilityPolicy.RELIABLE)
         self._subscriptions.append(self.node.create_subscription(
-            Clock, '/clock', lambda msg: self._on_tick(msgconv.stamp_ns(msg.clock)), qos))
+            Clock, '/clock', lambda msg: on_tick(msgconv.stamp_ns(msg.clock)), qos))
         return None
+
+    def _on_tick_live(self, t_ns: int) -> bool:
+        """``_on_tick`` (the acknowledgement first: the clock waits for it), then the live view."""
+        acknowledged = self._on_tick(t_ns)
+        self.live.tick(t_ns)
+        return acknowledged
 
     def _status_subscription(self) -> None:
         from gnc_msgs.msg import ClockStatus
@@ -188,6 +198,7 @@ class Recorder:
         channel = self._channel(bag, topic, type_name, offered) if bag else None
         route = Route(topic, type_name, msg_type, sink, bag, channel,
                       bag_mod.stamped(type_name), late)
+        forward = self.live.forwarder(topic, type_name) if self.live is not None else None
         self.routes[topic] = route
         self.types[topic] = type_name
         self.durability[topic] = 'transient_local' if durable else 'volatile'
@@ -201,7 +212,8 @@ class Recorder:
         events = SubscriptionEventCallbacks(matched=self._on_matched(topic),
                                             incompatible_qos=self._on_incompatible(topic))
         self._subscriptions.append(self.node.create_subscription(
-            msg_type, topic, self._on_message(route), qos, event_callbacks=events, raw=True))
+            msg_type, topic, self._on_message(route, forward), qos, event_callbacks=events,
+            raw=True))
 
     def _sink(self, spec: RecordSpec) -> CsvSink:
         path = self.run_dir / spec.csv_name
@@ -244,12 +256,14 @@ class Recorder:
                   f'then on, in {WALL_DIR}/bag' for r in self.routes.values() if r.late]
         return notes
 
-    def _on_message(self, route: Route) -> Callable:
-        """The callback of one raw subscription: bytes -> bag (unchanged) and CSV row."""
+    def _on_message(self, route: Route, forward: Callable[[int, bytes], None] | None) -> Callable:
+        """The callback of one raw subscription: bytes -> bag (unchanged) and CSV row, then, with
+        a live view, ``forward`` (log time, bytes). Without one the recording callback is used
+        as it is, so the live view costs nothing when it is off."""
         from rclpy.serialization import deserialize_message
         flatten = msgconv.flattener(route.msg_type) if route.sink is not None else None
 
-        def callback(data: bytes) -> None:
+        def record(data: bytes) -> int:
             log_ns = bag_mod.stamp_ns(data) if route.stamped else None
             if log_ns is None:          # no leading stamp: the sim time at reception
                 log_ns = self.last_tick_ns or 0
@@ -258,7 +272,14 @@ class Recorder:
             if route.sink is not None:
                 route.sink.write(flatten(deserialize_message(data, route.msg_type)))
             self.last_message_monotonic = time.monotonic()
-        return callback
+            return log_ns
+
+        if forward is None:
+            return record
+
+        def record_and_forward(data: bytes) -> None:
+            forward(record(data), data)
+        return record_and_forward
 
     def _to_bag(self, route: Route, log_ns: int, data: bytes) -> None:
         """A repeat of a tick already written (the clock resends a tick whose acknowledgements

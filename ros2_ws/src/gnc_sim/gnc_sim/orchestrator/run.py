@@ -26,6 +26,7 @@ from gnc_sim.domain import DomainLease, acquire_domain
 
 from . import results as results_mod
 from . import rundir, supervise
+from .live import DEFAULT_HOST, LiveView
 from .progress import Progress
 from .recorder import CLOCK_TOPIC, MAIN_BAG, WALL_BAG, WALL_TOPICS, Recorder
 from .scenario import (RECORDER_NAME, STALL_MARGIN_S, ClockSpec, Scenario, ScenarioError,
@@ -67,7 +68,8 @@ class RunResult:
 def run_scenario(scenario: str | os.PathLike | Scenario = 'demo',
                  out: str | os.PathLike | None = None, seed: int | None = None,
                  in_process: bool = False, progress: bool = True,
-                 stream: TextIO | None = None, overrides: list[str] | tuple[str, ...] = ()) -> RunResult:
+                 stream: TextIO | None = None, overrides: list[str] | tuple[str, ...] = (),
+                 foxglove: int | None = None, foxglove_host: str = DEFAULT_HOST) -> RunResult:
     """Run a scenario (name, path or loaded Scenario); raises ScenarioError before any start.
 
     :param out: output folder (must not exist or be empty); default runs/<name>-<UTC stamp>.
@@ -75,13 +77,17 @@ def run_scenario(scenario: str | os.PathLike | Scenario = 'demo',
     :param in_process: all nodes in this process on one executor instead of one process each.
     :param progress: print progress (sim time, ticks/s, ETA) to ``stream`` (default stderr).
     :param overrides: ``NODE.PARAM=VALUE`` parameter overrides (``--set``; scenario.apply_overrides).
+    :param foxglove: serve the run's topics to the Foxglove app on this port (0: any free one)
+        while it runs (live.LiveView); LiveViewError, before anything starts, if it cannot.
+    :param foxglove_host: the address the live view binds to (loopback unless you choose).
     """
     spec = scenario if isinstance(scenario, Scenario) else load_scenario(
         scenario, seed=seed, in_process=in_process, overrides=overrides)
     out_dir = Path(out) if out is not None else rundir.default_run_dir(spec)
     rundir.check_out_dir(out_dir)
     stream = stream or sys.stderr
-    with acquire_domain() as lease, _run_environment(lease), _signals() as interrupts:
+    with _live_view(foxglove, foxglove_host, stream) as live, acquire_domain() as lease, \
+            _run_environment(lease), _signals() as interrupts:
         params = rundir.create(spec, out_dir)
         if (out_dir / 'fastdds.xml').exists():
             os.environ[rundir.PROFILES_ENV] = str(out_dir / 'fastdds.xml')
@@ -89,21 +95,37 @@ def run_scenario(scenario: str | os.PathLike | Scenario = 'demo',
         print(f'run folder {out_dir}, ROS domain {lease.domain_id} (a shell on it: source env.sh {out_dir})',
               file=stream, flush=True)
         if in_process:
-            return _run_in_process(spec, out_dir, params, lease, interrupts, stream, progress)
+            return _run_in_process(spec, out_dir, params, lease, interrupts, stream, progress, live)
         from .hosts import ProcessHost
         run = _Run(spec, out_dir, params, lease, ProcessHost, interrupts,
-                   Progress(spec.clock.end_s, stream=stream, enabled=progress))
+                   Progress(spec.clock.end_s, stream=stream, enabled=progress), live)
         return run.execute()
 
 
+@contextlib.contextmanager
+def _live_view(port: int | None, host: str, stream: TextIO) -> Iterator[LiveView | None]:
+    """The Foxglove live view while the run lasts (None without ``foxglove``). Started before the
+    run's domain and folder, so that a port in use stops the run before anything exists."""
+    if port is None:
+        yield None
+        return
+    live = LiveView(host, port)
+    print(live.banner(), file=stream, flush=True)
+    try:
+        yield live
+    finally:
+        live.close()
+
+
 def _run_in_process(spec: Scenario, out_dir: Path, params: dict[str, Path], lease: DomainLease,
-                    interrupts: '_Interrupts', stream: TextIO, progress: bool) -> RunResult:
+                    interrupts: '_Interrupts', stream: TextIO, progress: bool,
+                    live: LiveView | None) -> RunResult:
     """All nodes here; fds 1 and 2 go to the combined log, progress to a copy of ``stream``."""
     from .inprocess import COMBINED_LOG, InProcessHost, captured_output, split_log
     with _unredirected(stream) as progress_stream:
         with captured_output(out_dir / 'logs' / COMBINED_LOG):
             run = _Run(spec, out_dir, params, lease, InProcessHost, interrupts,
-                       Progress(spec.clock.end_s, stream=progress_stream, enabled=progress))
+                       Progress(spec.clock.end_s, stream=progress_stream, enabled=progress), live)
             result = run.execute()
     split_log(out_dir / 'logs' / COMBINED_LOG, out_dir, [n.name for n in spec.nodes])
     return result
@@ -170,8 +192,10 @@ class _Run:
     """The state of one run between start and results.json."""
 
     def __init__(self, spec: Scenario, out: Path, params: dict[str, Path], lease: DomainLease,
-                 host_type, interrupts: _Interrupts, progress: Progress) -> None:
+                 host_type, interrupts: _Interrupts, progress: Progress,
+                 live: LiveView | None = None) -> None:
         self.spec = spec
+        self.live = live
         self.out = out
         self.params = params
         self.interrupts = interrupts
@@ -218,7 +242,7 @@ class _Run:
         """The recorder node; None (and ``_recorder_error``) for a bad parameter of it."""
         try:
             return Recorder(context, self.params[RECORDER_NAME], self.out,
-                            lockstep=self.spec.clock.mode == 'lockstep')
+                            lockstep=self.spec.clock.mode == 'lockstep', live=self.live)
         except ValueError as exc:
             if not hasattr(exc, 'parameter'):
                 raise
