@@ -23,7 +23,7 @@ import pytest
 
 from gnc_sim import msgconv
 from gnc_sim.orchestrator import bag as bag_mod
-from gnc_sim.orchestrator import cli, live, run_scenario
+from gnc_sim.orchestrator import cli, live, load_scenario, run_scenario
 from gnc_sim.orchestrator.recorder import read_csv
 
 pytestmark = pytest.mark.ros
@@ -36,6 +36,13 @@ RUN_TIMEOUT_S = 120.0
 ATTITUDE = '/demo/attitude_state'
 ATTITUDE_TYPE = 'gnc_msgs/msg/AttitudeState'
 MESSAGES = 5                             # messages taken from each subscribed channel
+UNKNOWN_CHANNEL = 'Unknown channel ID'   # the server's status error for a subscription too early
+MAX_RETRIES = 20
+# Types of the mission's recorded topics that scenarios/mission.yaml leaves to discovery.
+DERIVED_SOURCES = {'/attitude/state': 'gnc_msgs/msg/AttitudeState',
+                   '/attitude/dipole_command': 'gnc_msgs/msg/DipoleCommand',
+                   '/servicer/orbit_state': 'gnc_msgs/msg/OrbitState',
+                   '/target/orbit_state': 'gnc_msgs/msg/OrbitState'}
 
 
 def start_run(tmp_path: Path, scenario: str, *sets: str) -> tuple[subprocess.Popen, str, Path]:
@@ -86,21 +93,35 @@ def channels_until(ws, topics: set[str]) -> dict[str, dict]:
 
 
 def take(ws, channels: dict[str, dict], count: int) -> dict[str, list[tuple[int, bytes]]]:
-    """Subscribe to ``channels`` and collect ``count`` messages of each: (log time, payload)."""
-    ids = {}
-    subscriptions = []
-    for sub_id, (topic, channel) in enumerate(sorted(channels.items()), start=1):
-        ids[sub_id] = topic
-        subscriptions.append({'id': sub_id, 'channelId': channel['id']})
-    ws.send(json.dumps({'op': 'subscribe', 'subscriptions': subscriptions}))
+    """Subscribe to ``channels`` and collect ``count`` messages of each: (log time, payload).
+
+    foxglove-sdk 0.30 may send a channel's advertisement a moment before the channel is in the
+    client's table, so a subscription sent at once can be answered by a status error 'Unknown
+    channel ID: N'; that subscription is sent again (a few times, a little later)."""
+    by_channel = {c['id']: (sub_id, topic)
+                  for sub_id, (topic, c) in enumerate(sorted(channels.items()), start=1)}
+    for channel_id in by_channel:
+        _subscribe(ws, by_channel[channel_id][0], channel_id)
+    topics = {sub_id: topic for sub_id, topic in by_channel.values()}
     got: dict[str, list] = {topic: [] for topic in channels}
+    retries = 0
     deadline = time.monotonic() + WAIT_S
     while any(len(v) < count for v in got.values()):
         frame = ws.recv(timeout=max(0.1, deadline - time.monotonic()))
         if isinstance(frame, bytes) and frame[0] == MESSAGE_DATA:
             sub_id, log_ns = struct.unpack_from('<IQ', frame, 1)
-            got[ids[sub_id]].append((log_ns, frame[13:]))
+            got[topics[sub_id]].append((log_ns, frame[13:]))
+        elif isinstance(frame, str) and UNKNOWN_CHANNEL in frame and retries < MAX_RETRIES:
+            channel_id = int(json.loads(frame)['message'].rsplit(':', 1)[1])
+            retries += 1
+            time.sleep(0.1)
+            _subscribe(ws, by_channel[channel_id][0], channel_id)
     return got
+
+
+def _subscribe(ws, sub_id: int, channel_id: int) -> None:
+    ws.send(json.dumps({'op': 'subscribe', 'subscriptions': [{'id': sub_id,
+                                                              'channelId': channel_id}]}))
 
 
 def plain(value) -> str:
@@ -207,3 +228,87 @@ def test_port_in_use_is_refused_before_the_run_starts(tmp_path):
         code = cli.main(['run', 'demo', '--out', str(tmp_path / 'cli'), '--foxglove', str(port)])
         assert code == cli.USAGE_ERROR
         assert not (tmp_path / 'cli').exists()
+
+
+def test_orbit_scenario_gives_the_relative_state_and_the_scene(tmp_path):
+    """orbit-coast (servicer and target), paced at 300x: /live/relative is the distance and
+    relative speed of the two recorded states of the same stamp; /live/orbit_scene is a
+    foxglove.SceneUpdate channel that delivers messages."""
+    from websockets.sync.client import connect
+    proc, banner, out = start_run(tmp_path, 'orbit-coast', 'sim_clock.mode=paced',
+                                  'sim_clock.real_time_factor=300.0', 'sim_clock.end_s=3000.0')
+    try:
+        with connect(banner.split()[4], subprotocols=[SUBPROTOCOL], open_timeout=WAIT_S) as ws:
+            wanted = {live.RELATIVE_TOPIC, live.SCENE_TOPIC}
+            channels = {t: c for t, c in channels_until(ws, wanted).items() if t in wanted}
+            messages = take(ws, channels, MESSAGES)
+    except Exception as exc:
+        proc.kill()
+        _, err = proc.communicate(timeout=RUN_TIMEOUT_S)
+        raise AssertionError(f'live view client failed: {exc!r}; the run said:\n{err}') from exc
+    finish_run(proc)
+    scene = channels[live.SCENE_TOPIC]
+    assert (scene['schemaName'], scene['encoding']) == ('foxglove.SceneUpdate', 'protobuf')
+    assert len(messages[live.SCENE_TOPIC]) == MESSAGES
+    states = {name: {(r['header.stamp.sec'], r['header.stamp.nanosec']): r
+                     for r in read_csv(out / f'{name}__orbit_state.csv')}
+              for name in ('servicer', 'target')}
+    for log_ns, payload in messages[live.RELATIVE_TOPIC]:
+        key = (str(log_ns // 1_000_000_000), str(log_ns % 1_000_000_000))
+        s, t = states['servicer'][key], states['target'][key]
+        r = [float(s[f'position_eci_m.{a}']) - float(t[f'position_eci_m.{a}']) for a in 'xyz']
+        v = [float(s[f'velocity_eci_mps.{a}']) - float(t[f'velocity_eci_mps.{a}']) for a in 'xyz']
+        derived = json.loads(payload)
+        assert derived['distance_m'] == pytest.approx(math.hypot(*r), rel=1e-12)
+        assert derived['relative_speed_mps'] == pytest.approx(math.hypot(*v), rel=1e-12)
+
+
+def _layout_paths(layout: dict) -> list[str]:
+    """Every message path a panel of the app layout reads."""
+    paths = []
+    for config in layout['configById'].values():
+        paths += [series['value'] for series in config.get('paths', [])]
+        if 'topicPath' in config:
+            paths.append(config['topicPath'])
+        paths += list(config.get('topics', {}))
+    return paths
+
+
+def _split_path(path: str, topics: list[str]) -> tuple[str, list[str]]:
+    """'/attitude/dipole_command.dipole_body_am2.x' -> the longest topic it starts with, fields."""
+    topic = max((t for t in topics if path == t or path.startswith(t + '.')), key=len)
+    rest = path[len(topic) + 1:]
+    return topic, rest.split('.') if rest else []
+
+
+def test_mission_layout_is_generated_and_reads_what_the_mission_publishes():
+    """The committed layout files are what tools/foxglove/make_layout.py writes, and every path
+    in the app layout names a topic the mission records (or the live view derives from them)
+    and fields its message type (or the derived topic's JSON schema) has."""
+    sys.path.insert(0, str(REPO / 'tools' / 'foxglove'))
+    try:
+        import make_layout
+    finally:
+        sys.path.pop(0)
+    assert make_layout.main(['--check']) == 0
+    spec = load_scenario('mission')
+    types = {r.topic: r.type or DERIVED_SOURCES.get(r.topic) for r in spec.record}
+    derived = {live.rate_topic('/attitude/state'): live.RATE_SCHEMA,
+               live.RELATIVE_TOPIC: live.RELATIVE_SCHEMA, live.SCENE_TOPIC: None}
+    assert make_layout.RATE == live.rate_topic('/attitude/state')
+    assert (make_layout.RELATIVE, make_layout.SCENE) == (live.RELATIVE_TOPIC, live.SCENE_TOPIC)
+    assert make_layout.SCENE_FRAME == live.SCENE_FRAME
+    layout = json.loads(make_layout.APP_FILE.read_text())
+    for path in _layout_paths(layout):
+        topic, fields = _split_path(path, list(types) + list(derived))
+        if topic in derived:
+            schema = derived[topic]
+            assert not fields or fields[0] in schema['properties'], path
+            continue
+        msg_type = msgconv.import_message_type(types[topic])
+        for name in fields:
+            field_types = msg_type.get_fields_and_field_types()
+            assert name in field_types, path
+            if field_types[name].startswith(('double', 'float')):
+                break
+            msg_type = msgconv.import_message_type(field_types[name].replace('/', '/msg/', 1))
