@@ -124,6 +124,21 @@ def _subscribe(ws, sub_id: int, channel_id: int) -> None:
                                                               'channelId': channel_id}]}))
 
 
+def connection_graph(ws) -> dict[str, dict[str, list[str]]]:
+    """Subscribe to the connection graph; the first update that names topics, as
+    {'published': {topic: node ids}, 'subscribed': {topic: node ids}}."""
+    ws.send(json.dumps({'op': 'subscribeConnectionGraph'}))
+    deadline = time.monotonic() + WAIT_S
+    while True:
+        frame = ws.recv(timeout=max(0.1, deadline - time.monotonic()))
+        if isinstance(frame, str) and json.loads(frame)['op'] == 'connectionGraphUpdate':
+            update = json.loads(frame)
+            if update['publishedTopics']:
+                return {'published': {t['name']: t['publisherIds'] for t in update['publishedTopics']},
+                        'subscribed': {t['name']: t['subscriberIds']
+                                       for t in update['subscribedTopics']}}
+
+
 def plain(value) -> str:
     """A field value as the CSV writes it."""
     return repr(value) if isinstance(value, float) else str(value)
@@ -143,6 +158,7 @@ def demo_live(tmp_path_factory):
             rate = live.rate_topic(ATTITUDE)
             channels = channels_until(ws, {ATTITUDE, rate, '/demo/dipole_command', '/clock'})
             messages = take(ws, {t: channels[t] for t in (ATTITUDE, rate)}, MESSAGES)
+            graph = connection_graph(ws)
             subprotocol = ws.subprotocol
     except Exception as exc:
         proc.kill()
@@ -150,7 +166,8 @@ def demo_live(tmp_path_factory):
         raise AssertionError(f'live view client failed: {exc!r}; the run said:\n{err}') from exc
     stderr = finish_run(proc)
     return {'info': info, 'channels': channels, 'messages': messages, 'out': out,
-            'stderr': stderr, 'url': url, 'banner': banner, 'subprotocol': subprotocol}
+            'stderr': stderr, 'url': url, 'banner': banner, 'subprotocol': subprotocol,
+            'graph': graph}
 
 
 def test_server_info_and_loopback(demo_live):
@@ -158,6 +175,16 @@ def test_server_info_and_loopback(demo_live):
     assert demo_live['info']['op'] == 'serverInfo'
     assert demo_live['info']['name'] == live.SERVER_NAME
     assert 'time' in demo_live['info']['capabilities']     # the app's clock follows sim time
+    assert 'connectionGraph' in demo_live['info']['capabilities']
+
+
+def test_connection_graph_names_the_nodes(demo_live):
+    """The Topic Graph panel's data: which node publishes and which subscribes to what."""
+    graph = demo_live['graph']
+    assert graph['published'][ATTITUDE] == ['/plant']
+    assert graph['published']['/demo/dipole_command'] == ['/controller']
+    assert sorted(graph['subscribed'][ATTITUDE]) == ['/controller', '/recorder']
+    assert sorted(graph['subscribed']['/demo/dipole_command']) == ['/plant', '/recorder']
 
 
 def test_every_bagged_topic_is_advertised_with_its_ros2msg_schema(demo_live):

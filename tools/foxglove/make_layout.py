@@ -65,6 +65,7 @@ def panels() -> list[tuple[str, str, Any]]:
         ('RawMessages!phase', 'RawMessagesPanel', fl.RawMessagesPanel(
             title='mission phase', config=fl.RawMessagesConfig(topic_path='/mission/phase',
                                                                default_expanded=True))),
+        ('TopicGraph!graph', 'TopicGraphPanel', fl.TopicGraphPanel(title='node graph')),
         ('Plot!omega', 'PlotPanel', plot([_series(f'{RATE}.omega_norm_radps', '|omega|',
                                                   '#fbbf24')], 'rad/s', '|omega| (body rate)')),
         ('Plot!distance', 'PlotPanel', plot([_series(f'{RELATIVE}.distance_m', 'distance',
@@ -96,13 +97,15 @@ def _split(ids: list[str], direction: str) -> Any:
 
 
 def app_layout() -> dict[str, Any]:
-    """The app's layout file: the scene and the phase on the left, the four plots on the right."""
+    """The app's layout file: on the left the scene above the phase and the node graph, on the
+    right the four plots."""
     items = panels()
     ids = [panel_id for panel_id, _, _ in items]
-    left = {'first': ids[0], 'second': ids[1], 'direction': 'column', 'splitPercentage': 75.0}
+    left = {'first': ids[0], 'second': _split(ids[1:3], 'row'), 'direction': 'column',
+            'splitPercentage': 70.0}
     return {'configById': {panel_id: _config(panel) for panel_id, _, panel in items},
             'globalVariables': {}, 'userNodes': {}, 'playbackConfig': {'speed': 1.0},
-            'layout': {'first': left, 'second': _split(ids[2:], 'column'), 'direction': 'row',
+            'layout': {'first': left, 'second': _split(ids[3:], 'column'), 'direction': 'row',
                        'splitPercentage': 50.0}}
 
 
@@ -110,10 +113,11 @@ def sdk_layout() -> dict[str, Any]:
     """The same panels as a foxglove.layouts.Layout."""
     import foxglove.layouts as fl
     items = [panel for _, _, panel in panels()]
+    below = fl.SplitContainer(direction='row', items=[fl.SplitItem(content=p) for p in items[1:3]])
     left = fl.SplitContainer(direction='column', items=[
-        fl.SplitItem(proportion=3, content=items[0]), fl.SplitItem(proportion=1, content=items[1])])
+        fl.SplitItem(proportion=7, content=items[0]), fl.SplitItem(proportion=3, content=below)])
     right = fl.SplitContainer(direction='column',
-                              items=[fl.SplitItem(content=p) for p in items[2:]])
+                              items=[fl.SplitItem(content=p) for p in items[3:]])
     layout = fl.Layout(content=fl.SplitContainer(direction='row', items=[
         fl.SplitItem(content=left), fl.SplitItem(content=right)]))
     return json.loads(layout.to_json())

@@ -5,7 +5,8 @@ recorder hands it each recorded or bagged topic once (``forwarder``) and then ev
 bytes as they arrive, with the bag's log time (sim time): each topic is a channel with message
 encoding ``cdr`` and a ``ros2msg`` schema, the same text the bag embeds
 (``bag.message_definition``), so the Foxglove app decodes the ROS 2 messages itself. Each tick
-is broadcast as the server's time.
+is broadcast as the server's time, and the ROS graph (which node publishes and subscribes to
+which topic) goes to the app's Topic Graph panel.
 
 Three derived topics help the mission layout (tools/foxglove/mission-layout.json), computed here
 only while the live view is on (docs/foxglove.md): ``/live<topic>/rate`` (|omega| of every
@@ -63,7 +64,8 @@ class LiveView:
         self.context = foxglove.Context()
         try:
             self.server = foxglove.start_server(name=SERVER_NAME, host=host, port=port,
-                                                capabilities=[Capability.Time],
+                                                capabilities=[Capability.Time,
+                                                              Capability.ConnectionGraph],
                                                 context=self.context)
         except Exception as exc:  # noqa: BLE001 - the SDK raises its own error types for a bind failure
             raise LiveViewError(f'--foxglove: cannot serve on {host}:{port}: {exc}') from exc
@@ -108,6 +110,18 @@ class LiveView:
         if type_name == ORBIT_TYPE:
             return self.orbits.on_message
         return None
+
+    def publish_graph(self, edges: dict[str, tuple[list[str], list[str]]]) -> None:
+        """The ROS graph for the app's Topic Graph panel: topic -> (publishing nodes,
+        subscribing nodes). The server sends clients only what changed since the last one."""
+        import foxglove
+        graph = foxglove.ConnectionGraph()
+        for topic, (publishers, subscribers) in sorted(edges.items()):
+            if publishers:
+                graph.set_published_topic(topic, publishers)
+            if subscribers:
+                graph.set_subscribed_topic(topic, subscribers)
+        self.server.publish_connection_graph(graph)
 
     def tick(self, t_ns: int) -> None:
         """The sim time of a tick, as the server's time (the app's clock follows it)."""

@@ -168,6 +168,15 @@ class Recorder:
         return [(p.topic_type, p.qos_profile.durability == DurabilityPolicy.TRANSIENT_LOCAL)
                 for p in self.node.get_publishers_info_by_topic(topic)]
 
+    def connection_graph(self) -> dict[str, tuple[list[str], list[str]]]:
+        """topic -> (publishing nodes, subscribing nodes), full node names, of every topic the
+        recorder takes (the live view's Topic Graph)."""
+        def names(infos) -> list[str]:
+            return sorted({f"{i.node_namespace.rstrip('/')}/{i.node_name}" for i in infos})
+        return {topic: (names(self.node.get_publishers_info_by_topic(topic)),
+                        names(self.node.get_subscriptions_info_by_topic(topic)))
+                for topic in self.routes}
+
     def graph_topics(self) -> list[tuple[str, str]]:
         """(topic, type) of every topic with publishers and one type, sorted by name (hidden
         topics, as ``ros2 bag record -a`` leaves them out, are left out)."""

@@ -288,6 +288,7 @@ class _Run:
                 return outcome
             host.spin_once(LOOP_SPIN_S)
         self.clock_started = time.monotonic()
+        self._publish_graph(recorder)
         if self.spec.clock.start_paused:
             return None                   # the scenario asks for a paused start: a person resumes
         return self._resume(resume, host, deadline)
@@ -426,10 +427,16 @@ class _Run:
                 next_flush = now + FLUSH_INTERVAL_S
             if now >= next_discover:
                 self._discover(recorder, {}, late=True)
+                self._publish_graph(recorder)
                 next_discover = now + DISCOVER_INTERVAL_S
             outcome = supervise.verdict(self._observe(recorder, host, now))
             if outcome is not None:
                 return outcome
+
+    def _publish_graph(self, recorder: Recorder) -> None:
+        """With a live view: the graph as it is now (nodes may come and go during a run)."""
+        if self.live is not None:
+            self.live.publish_graph(recorder.connection_graph())
 
     def _observe(self, recorder: Recorder, host, now: float) -> Observation:
         clock = self.spec.clock.node
