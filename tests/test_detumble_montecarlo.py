@@ -226,3 +226,57 @@ def test_figures_write_components_plot(tmp_path):
     assert out['peak_dipole_sum_Am2'] == 4.5
     for name in ('detumbling.png', 'omega_components.png'):
         assert (tmp_path / name).read_bytes()[:8] == b'\x89PNG\r\n\x1a\n'
+
+
+def _coarse(**changes):
+    """A short, coarse study (a smoke of the pipeline, not an accuracy test)."""
+    values = dict(n_cases=20, gain_scales=(0.5, 1.0), seed=3, duration_orbits=0.1, step_angle=0.7, max_step=30.0)
+    return mc.MonteCarloConfig(**{**values, **changes})
+
+
+def _assert_same_study(a, b):
+    np.testing.assert_array_equal(a.cases.omega0, b.cases.omega0)
+    for ga, gb in zip(a.gains, b.gains, strict=True):
+        for name in ('gain_Nms', 't95_orbits', 'tF_orbits', 'energy_Am2s', 'peak_dipole_sum_Am2', 'final_rate_radps'):
+            np.testing.assert_array_equal(getattr(ga, name), getattr(gb, name), err_msg=name)
+        assert ga.n_steps == gb.n_steps
+    strip = lambda rows: [{k: v for k, v in r.items() if k != 'wall_s'} for r in rows]  # noqa: E731
+    assert json.dumps(strip(a.table())) == json.dumps(strip(b.table()))
+
+
+def test_one_chunk_is_the_single_batch():
+    """chunk_cases >= n_cases: exactly the one batch of every case (the numbers from before chunks)."""
+    config = _coarse(chunk_cases=1000)
+    result = mc.run(config)
+    for scale, gain in zip(config.gain_scales, result.gains):
+        whole = mc.run_gain(config, mc.sample(config), scale)
+        np.testing.assert_array_equal(gain.tF_orbits, whole.tF_orbits)
+        np.testing.assert_array_equal(gain.final_rate_radps, whole.final_rate_radps)
+
+
+def test_chunks_on_dask_workers_give_the_single_process_numbers():
+    """20 cases in uneven chunks of 7 (3 chunks) x 2 gains on a real LocalCluster of 2 worker
+    processes: merged, the same numbers bit for bit as mc.run in this process."""
+    from gnc_sim.campaign import detumble
+    config = _coarse(chunk_cases=7)
+    assert mc.chunks(config) == [(0, 7), (7, 14), (14, 20)]
+    single = mc.run(config)
+    on_dask = detumble.run(config, workers=2, stream=None)
+    _assert_same_study(single, on_dask)
+    # the comparison is of real outcomes: every case was slowed down
+    assert np.all(single.gains[1].final_rate_radps < np.linalg.norm(single.cases.omega0, axis=1))
+    # and chunking is part of the numerics (the step follows a chunk's fastest rate): one batch differs
+    whole = mc.run(_coarse(chunk_cases=20, gain_scales=(1.0,)))
+    assert not np.array_equal(whole.gains[0].final_rate_radps, single.gains[1].final_rate_radps)
+
+
+def test_command_line_on_workers_writes_the_same_table(tmp_path):
+    """tools/detumble_montecarlo.py --workers 2 and without: the same table.csv, byte for byte."""
+    common = ['--cases', '12', '--gains', '1', '--orbits', '0.01', '--chunk-cases', '5', '--no-progress', '--seed', '4']
+    tables = []
+    for extra, name in (([], 'one'), (['--workers', '2'], 'dask')):
+        proc = subprocess.run([sys.executable, str(ROOT / 'tools' / 'detumble_montecarlo.py'), *common, *extra,
+                               '--out', str(tmp_path / name)], capture_output=True, text=True, timeout=300)
+        assert proc.returncode == 0, proc.stderr[-2000:]
+        tables.append((tmp_path / name / 'cases.csv').read_text())
+    assert tables[0] == tables[1]

@@ -4,13 +4,19 @@
     python tools/detumble_montecarlo.py [--out runs/montecarlo/] [--cases 1000]
         [--gains 0.25,0.5,0.75,1,1.25,1.5,1.75,2] [--seed 2012] [--inclination-deg 65]
         [--orbits 10] [--control-period S] [--saturation clip|scale] [--no-progress]
+        [--chunk-cases 1000] [--workers N | --scheduler ADDRESS]
 
-Runs, for each gain k_w / k-bar_w, the same --cases random initial conditions in one batch
+Runs, for each gain k_w / k-bar_w, the same --cases random initial conditions in batches
 (gnc_core.detumble.montecarlo: |h0| = 0.37 kg m^2/s, random rate direction and attitude,
 beta_m in [-pi, pi], start phase t0 in [-T/2, T/2]); shows a progress bar on stderr; writes into
 --out: table.csv and table.md (mean and standard deviation of t95, tF, E per gain, with how many
 cases reached each), cases.csv (every case and gain), montecarlo.png (like Fig. 7) and
 parameters.json (every input, the sampling, wall times); prints the markdown table.
+
+Each gain's batch is integrated --chunk-cases cases at a time. With --workers N (an embedded Dask
+LocalCluster of N processes) or --scheduler ADDRESS (a running Dask cluster) the chunks run on the
+workers (gnc_sim.campaign.detumble): the same numbers as without, bit for bit, so 100,000 cases
+take the time of 100,000 / (N x 1000) chunks of 1000 (docs/campaigns.md).
 """
 
 from __future__ import annotations
@@ -67,7 +73,21 @@ def parse_args(argv=None):
                         help='zero-order-hold control period [s] (default: continuous control)')
     parser.add_argument('--saturation', choices=('clip', 'scale'), default='clip')
     parser.add_argument('--no-progress', action='store_true')
+    parser.add_argument('--chunk-cases', type=int, default=1000,
+                        help='cases integrated as one batch (part of the numerics; default 1000)')
+    where = parser.add_mutually_exclusive_group()
+    where.add_argument('--workers', type=int, default=None, help='run the chunks on a Dask LocalCluster of N processes')
+    where.add_argument('--scheduler', default=None, help='run the chunks on this running Dask scheduler')
     return parser.parse_args(argv)
+
+
+def compute(config, args):
+    """The study: on Dask when --workers or --scheduler is given, else in this process."""
+    if args.workers is None and args.scheduler is None:
+        return mc.run(config, progress=None if args.no_progress else ProgressBar())
+    from gnc_sim.campaign import detumble
+    return detumble.run(config, workers=args.workers, scheduler=args.scheduler,
+                        stream=None if args.no_progress else sys.stderr)
 
 
 def main(argv=None) -> int:
@@ -77,11 +97,13 @@ def main(argv=None) -> int:
         config = mc.MonteCarloConfig(n_cases=args.cases, gain_scales=gains, seed=args.seed,
                                      inclination_deg=args.inclination_deg, duration_orbits=args.orbits,
                                      angular_momentum=args.angular_momentum, control_period=args.control_period,
-                                     saturation=args.saturation)
+                                     saturation=args.saturation, chunk_cases=args.chunk_cases)
+        if args.workers is not None and args.workers < 1:
+            raise ValueError(f'--workers must be >= 1, got {args.workers}')
     except ValueError as error:
         print(f'detumble_montecarlo: {error}', file=sys.stderr)
         return 2
-    result = mc.run(config, progress=None if args.no_progress else ProgressBar())
+    result = compute(config, args)
     paths = mc.write_outputs(result, args.out, extra_parameters={'command': ' '.join(sys.argv)})
     print(mc.markdown_table(result.table()))
     print(f'\n{config.n_cases} cases x {len(gains)} gains in {result.wall_s:.1f} s; wrote '

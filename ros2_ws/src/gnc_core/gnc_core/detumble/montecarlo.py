@@ -22,6 +22,15 @@ The nominal gain k-bar_w is eq. (30) with ``gain_xi`` (default: xi_m at the star
 in the example scenarios; so k-bar_w differs from case to case). The inclination (unstated in the
 paper for the Monte Carlo) defaults to 65 deg (the errata's reading: the orbit of cases B and C).
 
+Chunks: the batch of each gain is integrated ``chunk_cases`` cases at a time (default 1000). The
+cases are always sampled as one set of N (so case i is the same whatever the chunking), and each
+chunk is one independent batch, so the chunks can run anywhere (``gnc_sim.campaign.detumble`` sends
+them to Dask workers) and the merged result is the same, bit for bit, as :func:`run` in one
+process. The integration step follows the fastest rate of a chunk (``simulate``'s rule), so the
+numbers depend on ``chunk_cases`` (it is part of the configuration and of parameters.json), not on
+where or in which order the chunks ran; every case still gets at most ``step_angle`` of rotation
+per step, the validated accuracy.
+
 Statistics per gain: t_95 over the cases that reach it, t_F and E over the cases that reach t_F
 within ``duration_orbits`` (their counts are columns of the table, so a truncated mean is never
 hidden), standard deviations with ddof = 1, and the range of the peak sum |m_i|.
@@ -79,10 +88,13 @@ class MonteCarloConfig:
     gain_xi: str | float = 'initial'
     step_angle: float = 0.1  # rad per RK4 step at the batch's fastest rate (simulate's default)
     max_step: float = 5.0  # s
+    chunk_cases: int = 1000  # cases integrated as one batch (see the module docstring: Chunks)
 
     def __post_init__(self):
         if int(self.n_cases) != self.n_cases or self.n_cases < 2:
             raise ValueError(f'n_cases must be an integer >= 2, got {self.n_cases!r}')
+        if isinstance(self.chunk_cases, bool) or int(self.chunk_cases) != self.chunk_cases or self.chunk_cases < 1:
+            raise ValueError(f'chunk_cases must be an integer >= 1, got {self.chunk_cases!r}')
         gains = tuple(float(g) for g in self.gain_scales)
         if not gains or not all(math.isfinite(g) and g > 0.0 for g in gains):
             raise ValueError(f'gain_scales must be positive numbers, got {self.gain_scales!r}')
@@ -119,6 +131,10 @@ class Cases:
     t0: np.ndarray  # (N,) s, start time in [-T/2, T/2]
     arg_lat0: np.ndarray  # (N,) rad, u_0 = Omega t_0
     beta_m_start: np.ndarray  # (N,) rad, beta_m + omega_e t_0 (what the simulation gets), wrapped
+
+    def subset(self, start: int, stop: int) -> 'Cases':
+        """Cases start..stop-1 (a chunk), the same arrays sliced."""
+        return Cases(**{name: getattr(self, name)[start:stop] for name in self.__dataclass_fields__})
 
     def as_columns(self) -> dict[str, np.ndarray]:
         cols = {f'omega0_{i + 1}_radps': self.omega0[:, i] for i in range(3)}
@@ -203,26 +219,58 @@ def summarize(g: GainResult, period: float) -> dict:
 ProgressCallback = Callable[[float, dict], None]
 
 
+def chunks(config: MonteCarloConfig) -> list[tuple[int, int]]:
+    """(start, stop) of each chunk of cases, in order."""
+    n, size = int(config.n_cases), int(config.chunk_cases)
+    return [(start, min(start + size, n)) for start in range(0, n, size)]
+
+
+def sample(config: MonteCarloConfig) -> Cases:
+    """The study's N cases (every chunk is a slice of these)."""
+    return sample_cases(config.n_cases, config.seed, moments=config.moments,
+                        angular_momentum=config.angular_momentum, period=config.period,
+                        earth_rate=config.earth_rate)
+
+
+def run_chunk(config: MonteCarloConfig, gain_scale: float, start: int, stop: int,
+              cases: Cases | None = None, progress=None) -> GainResult:
+    """One chunk (cases start..stop-1) at one gain; a self-contained task (a Dask worker runs it
+    from the config alone, sampling the same N cases and taking its slice)."""
+    cases = sample(config) if cases is None else cases
+    return run_gain(config, cases.subset(start, stop), gain_scale, progress=progress)
+
+
+def merge(parts: Sequence[GainResult]) -> GainResult:
+    """The chunks of one gain, in case order, as one GainResult (wall_s and n_steps: summed)."""
+    arrays = ('gain_Nms', 't95_orbits', 'tF_orbits', 'energy_Am2s', 'peak_dipole_sum_Am2', 'final_rate_radps')
+    return GainResult(gain_scale=parts[0].gain_scale,
+                      **{name: np.concatenate([getattr(p, name) for p in parts]) for name in arrays},
+                      wall_s=float(sum(p.wall_s for p in parts)), n_steps=int(sum(p.n_steps for p in parts)))
+
+
 def run(config: MonteCarloConfig = MonteCarloConfig(), progress: ProgressCallback | None = None) -> MonteCarloResult:
-    """Run the study: one batch of ``n_cases`` per gain.
+    """Run the study in this process: per gain, its chunks one after another, merged.
 
     ``progress(fraction, info)``: called after every integration step with the overall fraction
-    done in [0, 1] (gains done plus simulated time of the current one, capped by early stopping)
-    and ``info`` = {'gain_index', 'n_gains', 'gain_scale', 't_s', 'duration_s', 'n_at_rest', 'n_cases'}.
+    done in [0, 1] (gains and chunks done plus simulated time of the current one, capped by early
+    stopping) and ``info`` = {'gain_index', 'n_gains', 'gain_scale', 't_s', 'duration_s',
+    'n_at_rest', 'n_cases'} (n_at_rest and n_cases of the current chunk).
     """
     start = time.perf_counter()
-    cases = sample_cases(config.n_cases, config.seed, moments=config.moments,
-                         angular_momentum=config.angular_momentum, period=config.period,
-                         earth_rate=config.earth_rate)
+    cases = sample(config)
     result = MonteCarloResult(config=config, cases=cases)
-    n_gains = len(config.gain_scales)
+    n_gains, bounds = len(config.gain_scales), chunks(config)
     for index, scale in enumerate(config.gain_scales):
-        def hook(t, duration, n_at_rest, index=index, scale=scale):
-            if progress is not None:
-                fraction = (index + min(1.0, max(t / duration, n_at_rest / config.n_cases))) / n_gains
-                progress(fraction, {'gain_index': index, 'n_gains': n_gains, 'gain_scale': scale, 't_s': t,
-                                    'duration_s': duration, 'n_at_rest': n_at_rest, 'n_cases': config.n_cases})
-        result.gains.append(run_gain(config, cases, scale, progress=hook))
+        parts = []
+        for number, (a, b) in enumerate(bounds):
+            def hook(t, duration, n_at_rest, index=index, scale=scale, number=number, size=b - a):
+                if progress is not None:
+                    within = min(1.0, max(t / duration, n_at_rest / size))
+                    fraction = (index + (number + within) / len(bounds)) / n_gains
+                    progress(fraction, {'gain_index': index, 'n_gains': n_gains, 'gain_scale': scale, 't_s': t,
+                                        'duration_s': duration, 'n_at_rest': n_at_rest, 'n_cases': size})
+            parts.append(run_chunk(config, scale, a, b, cases=cases, progress=hook))
+        result.gains.append(merge(parts))
     result.wall_s = time.perf_counter() - start
     if progress is not None:
         progress(1.0, {'gain_index': n_gains - 1, 'n_gains': n_gains, 'gain_scale': config.gain_scales[-1],
