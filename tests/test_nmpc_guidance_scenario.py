@@ -60,7 +60,7 @@ def test_seed_study_reports_median_and_worst(tmp_path, ros_env):
     summary = json.loads((tmp_path / 'study' / 'seeds.json').read_text())
     assert proc.returncode == 1 and summary['failed_seeds'] == [4] and summary['seeds'] == [4]
     assert summary['overrides'] == ['guidance.process_model=first_order']
-    results = json.loads((tmp_path / 'study' / 'seed-4' / 'results.json').read_text())
+    results = json.loads((tmp_path / 'study' / 'runs' / '4' / 'results.json').read_text())
     assert results['status'] == 'ok' and results['seed'] == 4
     assert results['figures']['process_model'] == 'first_order'     # the override reached the node (scenario: paper)
 

@@ -77,7 +77,7 @@ def _execute(command: list[str], timeout_s: float | None) -> tuple[int, str, boo
     kwargs = dict(stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True, preexec_fn=_die_with_parent)
     if timeout_s is None:
         proc = subprocess.run(command, **kwargs)      # subprocess.run: a test may stand in for it
-        return proc.returncode, proc.stdout or '', False
+        return proc.returncode, getattr(proc, 'stdout', None) or '', False
     with subprocess.Popen(command, **kwargs) as proc:
         try:
             output, _ = proc.communicate(timeout=timeout_s)
