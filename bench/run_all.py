@@ -5,7 +5,7 @@
 ``--quick`` runs fewer repetitions (a smoke test of the benchmarks themselves). Figures and what
 they mean: docs/clock-protocol.md (lockstep, participant periods), docs/detumbling-results.md (detumbling Monte Carlo,
 case B through the graph), the README (GA solve time per horizon, the rendezvous through the graph,
-the mission through the graph: docs/mission-results.md).
+the mission through the graph: docs/mission-results.md), docs/campaigns.md (campaigns on Dask).
 """
 
 from __future__ import annotations
@@ -16,6 +16,7 @@ from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 
+import campaign  # noqa: E402  (bench/campaign.py)
 import detumble_graph  # noqa: E402  (bench/detumble_graph.py)
 import detumble_mc  # noqa: E402  (bench/detumble_mc.py)
 import ga_solve  # noqa: E402  (bench/ga_solve.py)
@@ -60,6 +61,12 @@ def main(argv: list[str] | None = None) -> int:
     print('== the mission through the graph, multi-process and in-process, beside its halves (bench/mission.py)',
           flush=True)
     mission.run(repeats=1, end_s=300.0 if args.quick else None)
+    print('== campaigns on Dask: demo runs one after another vs 1 and 2 workers; the detumbling Monte Carlo '
+          'on 2 workers vs one process (bench/campaign.py)', flush=True)
+    if args.quick:
+        campaign.run(runs=2, end_s=2.0, mc_cases=100, mc_orbits=0.25)
+    else:
+        campaign.run(runs=8, end_s=10.0, mc_cases=1000, mc_orbits=10.0)
     return 0
 
 
