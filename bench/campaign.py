@@ -44,8 +44,9 @@ def serial_loop(runs: int, end_s: float, root: Path) -> float:
     return time.perf_counter() - start
 
 
-def on_dask(runs: int, end_s: float, workers: int, root: Path) -> float:
-    """Wall time of the same runs as a campaign on a LocalCluster of ``workers``."""
+def on_dask(runs: int, end_s: float, workers: int, root: Path) -> tuple[float, float]:
+    """Wall time of the same runs as a campaign on a LocalCluster of ``workers``, and the part of
+    it the cluster took to start."""
     from gnc_sim.campaign import run_campaign
     start = time.perf_counter()
     document = run_campaign('demo', seeds=list(range(1, runs + 1)), sets=[f'sim_clock.end_s={end_s}'],
@@ -53,22 +54,23 @@ def on_dask(runs: int, end_s: float, workers: int, root: Path) -> float:
     wall = time.perf_counter() - start
     if document['counts']['ok'] != runs:
         raise RuntimeError(f"campaign on {workers} workers: {document['failed']}")
-    return wall
+    return wall, document['cluster_startup_s']
 
 
 def graph_runs(runs: int, end_s: float) -> dict:
     print(f'load average before: {load()}', flush=True)
     with tempfile.TemporaryDirectory(prefix='bench-campaign-') as folder:
         root = Path(folder)
-        walls = {'serial': serial_loop(runs, end_s, root), 'dask-1': on_dask(runs, end_s, 1, root),
+        walls = {'serial': (serial_loop(runs, end_s, root), 0.0), 'dask-1': on_dask(runs, end_s, 1, root),
                  'dask-2': on_dask(runs, end_s, 2, root)}
-    rates = {k: runs / w * 60.0 for k, w in walls.items()}
-    for name, wall in walls.items():
-        print(f'  {name:7s}: {runs} runs of demo (end_s {end_s:g}) in {wall:6.1f} s wall, '
-              f'{rates[name]:5.1f} runs/min', flush=True)
-    overhead = (walls['dask-1'] - walls['serial']) / runs
+    # throughput of the runs themselves: the cluster's start-up (paid once per campaign) apart
+    rates = {k: runs / (w - s) * 60.0 for k, (w, s) in walls.items()}
+    for name, (wall, startup) in walls.items():
+        print(f'  {name:7s}: {runs} runs of demo (end_s {end_s:g}) in {wall:6.1f} s wall, of which cluster '
+              f'start-up {startup:4.1f} s; {rates[name]:5.1f} runs/min without it', flush=True)
+    overhead = ((walls['dask-1'][0] - walls['dask-1'][1]) - walls['serial'][0]) / runs
     efficiency = rates['dask-2'] / (2.0 * rates['dask-1'])
-    print(f'  engine overhead per run (1 worker vs loop): {overhead:+.2f} s; 2 workers vs 1: '
+    print(f'  engine overhead per run (1 worker vs loop, start-up apart): {overhead:+.2f} s; 2 workers vs 1: '
           f"{rates['dask-2'] / rates['dask-1']:.2f}x (scaling efficiency {100 * efficiency:.0f} %), "
           f"vs the loop {rates['dask-2'] / rates['serial']:.2f}x; load average after: {load()}", flush=True)
     return {'walls': walls, 'rates': rates, 'overhead_s': overhead, 'efficiency': efficiency}

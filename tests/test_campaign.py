@@ -160,11 +160,15 @@ def _wait_for(condition, timeout: float, what: str):
     raise AssertionError(f'timed out waiting for {what}')
 
 
-def _running_attempt(out: Path) -> str | None:
-    """The name of a run whose graph is up (its attempt folder has run.env), if any."""
+def _victim(out: Path, client) -> tuple[str, str] | None:
+    """(run name, worker address) of a run whose graph is up (its attempt folder has run.env) and
+    whose task a worker is processing now, if any."""
+    processing = client.processing()
     for folder in (out / 'runs').glob('.*.attempt-*'):
-        if (folder / 'run.env').exists():
-            return folder.name[1:].split('.attempt-')[0]
+        name = folder.name[1:].split('.attempt-')[0]
+        for address, keys in processing.items():
+            if (folder / 'run.env').exists() and any(f'-run-{name}-' in key for key in keys):
+                return name, address
     return None
 
 
@@ -188,10 +192,8 @@ def test_external_scheduler_and_a_worker_killed_mid_run(tmp_path, ros_env):
         run = subprocess.Popen([sys.executable, '-m', 'gnc_sim.campaign', 'demo', '--seeds', '1-4',
                                 '--set', 'sim_clock.end_s=12.0', '--scheduler', address, '--out', str(out)],
                                env=ros_env, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
-        victim = _wait_for(lambda: _running_attempt(out), 180, 'a run with its graph up')
         pids = client.run(os.getpid)                          # worker address -> its process id
-        processing = client.processing()
-        doomed = next(addr for addr, keys in processing.items() if any(f'-run-{victim}-' in k for k in keys))
+        victim, doomed = _wait_for(lambda: _victim(out, client), 180, 'a run with its graph up')
         os.kill(pids[doomed], signal.SIGKILL)                 # the worker process, mid-run
         stdout, stderr = run.communicate(timeout=400)
         assert run.returncode in (0, 1), stderr[-3000:]

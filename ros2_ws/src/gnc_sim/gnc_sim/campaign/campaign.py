@@ -92,9 +92,12 @@ def run_campaign(scenario: str, seeds: list[int] | None = None, sweeps: list[str
             print(f"campaign: run {rec['name']} failed: {rec['failure_reason']}", file=stream, flush=True)
 
     todo = []
-    for job in jobs:
+    for job in jobs:              # resuming: a run already ok on disk is not run again
         done = finished_ok(out, job)
-        on_record(done) if done else todo.append(job)
+        if done:
+            on_record(done)
+        else:
+            todo.append(job)
     started = time.monotonic()
     how = engine.execute(todo, on_record, meter, workers=workers, scheduler=scheduler, serial=serial,
                          retries=retries)

@@ -61,14 +61,19 @@ class Progress:
         return (f'campaign: {self.done}/{self.total} done ({self.skipped} skipped), {self.failed} failed, '
                 f'{running} running, {queued} queued, {speed}, ETA {eta}')
 
+    def _tty(self) -> bool:
+        return getattr(self.stream, 'isatty', lambda: False)()
+
+    def due(self) -> bool:
+        """Whether a line is to be shown now (so that the running count is asked only then)."""
+        interval = TTY_INTERVAL_S if self._tty() else PROGRESS_INTERVAL_S
+        return self.enabled and time.monotonic() - self._last >= interval
+
     def show(self, running: int, force: bool = False) -> None:
-        if not self.enabled:
+        if not self.enabled or not (force or self.due()):
             return
-        tty = getattr(self.stream, 'isatty', lambda: False)()
-        now = time.monotonic()
-        if not force and now - self._last < (TTY_INTERVAL_S if tty else PROGRESS_INTERVAL_S):
-            return
-        self._last = now
+        tty = self._tty()
+        self._last = time.monotonic()
         end = '\n' if force or not tty else ''
         self.stream.write(('\r\033[K' if tty else '') + self.line(running) + end)
         self.stream.flush()
@@ -110,7 +115,8 @@ def run_dask(client, jobs: list[dict], on_record: Callable[[dict], None], progre
         pending[future] = job
         tries[job['name']] = 1
     while pending:
-        progress.show(running=_running(client, {f.key for f in pending}))
+        if progress.due():
+            progress.show(running=_running(client, {f.key for f in pending}))
         try:
             wait(list(pending), timeout=WAIT_S, return_when='FIRST_COMPLETED')
         except TimeoutError:       # nothing finished within WAIT_S: show progress, wait again
@@ -164,15 +170,17 @@ def execute(jobs: Iterable[dict], on_record: Callable[[dict], None], progress: P
     jobs = list(jobs)
     if serial:
         run_serial(jobs, on_record, progress)
-        return {'engine': 'serial', 'workers': 1, 'scheduler': None}
+        return {'engine': 'serial', 'workers': 1, 'scheduler': None, 'cluster_startup_s': 0.0}
+    started = time.monotonic()
     client, cluster = client_for(workers, scheduler)
     try:
         info = client.scheduler_info()
         n_workers = len(info.get('workers', {}))
+        startup_s = time.monotonic() - started     # the cluster's start (or connection), not the runs'
         if jobs:
             run_dask(client, jobs, on_record, progress, retries=retries)
         return {'engine': 'dask', 'workers': n_workers, 'scheduler': scheduler or 'LocalCluster',
-                'scheduler_address': client.scheduler.address}
+                'scheduler_address': client.scheduler.address, 'cluster_startup_s': startup_s}
     finally:
         client.close()
         if cluster is not None:
