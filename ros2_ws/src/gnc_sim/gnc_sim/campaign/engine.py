@@ -95,12 +95,15 @@ def _failed_record(job: dict, reason: str) -> dict:
 
 
 def _running(client, keys: set) -> int:
-    """How many of our tasks a worker is processing now (one thread each: running)."""
+    """How many of our tasks are running now: those the workers are processing, at most one per
+    worker thread (the scheduler also hands a worker a task to queue behind the running one)."""
     try:
         processing = client.processing()
+        threads = {w: info.get('nthreads', 1) for w, info in client.scheduler_info()['workers'].items()}
     except Exception:       # a scheduler that went away: the futures will say so
         return 0
-    return sum(1 for keys_of in processing.values() for key in keys_of if key in keys)
+    return sum(min(threads.get(worker, 1), sum(1 for key in keys_of if key in keys))
+               for worker, keys_of in processing.items())
 
 
 def run_dask(client, jobs: list[dict], on_record: Callable[[dict], None], progress: Progress,
