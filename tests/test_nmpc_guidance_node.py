@@ -155,6 +155,13 @@ def test_decisions_park_the_tick_bad_states_are_rejected_and_a_missing_state_fal
     ('process_model', 'euler', 'must be one of paper, first_order, cowell'),
     ('u_max_mps2', '0.0', 'must be > 0.0'),
     ('reference.transfer_time_s', '3000.0', 'no smooth 5-impulse reference'),
+    ('reference.source', 'later', 'must be one of paper_example, file, online'),
+    ('reference.max_transfer_time_s', '-1.0', 'must be > 0.0'),
+    ('design_delay_s', '0.0', 'must be > 0.0'),
+    ('hold.period_s', '-300.0', 'must be >= 0.0'),
+    ('hold.period_s', '20.0', 'longer than the burn (30 s)'),
+    ('hold.radius_m', 'nan', 'must be a finite number'),
+    ('hold.offset_rtn_m', '[0.0,1.0]', 'must be a list of 3 numbers'),
 ])
 def test_bad_parameters_are_refused_at_start_up_naming_them(ros_env, parameter, value, words):
     proc = subprocess.run([executable('nmpc_guidance', 'nmpc_guidance'), '--ros-args', '-p',

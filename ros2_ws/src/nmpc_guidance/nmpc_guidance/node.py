@@ -271,6 +271,9 @@ class NmpcGuidanceNode(Node):
         from rclpy.clock import Clock, ClockType
         self.config, reference_params = guidance_config(self)
         settings = mission_settings(self)
+        if 0 < settings.hold_period <= self.config.burn_duration:
+            raise ParameterError('hold.period_s', f'must be 0 (no hold) or longer than the burn '
+                                 f'({self.config.burn_duration:g} s), got {settings.hold_period!r}')
         self.state_timeout_s = lockstep.number('state_timeout_s', lockstep.declare(
             self, 'state_timeout_s', 5.0, 'Wall time a decision tick waits for its servicer and target states '
             'before falling back to the reference impulse [s]; keep it below the clock\'s ack_timeout_s'),
