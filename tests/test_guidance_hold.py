@@ -6,10 +6,10 @@ import numpy as np
 import pytest
 from scipy.integrate import solve_ivp
 
-from gnc_core.guidance.hold import hold_correction, rtn_basis
+from gnc_core.guidance.hold import hold_correction
 from gnc_core.guidance.prediction import ProcessModel
 from gnc_core.guidance.table1 import example_states
-from gnc_core.orbit import cowell
+from gnc_core.orbit import cowell, gauss
 from gnc_core.orbit.constants import STANDARD
 
 BURN_S = 30.0
@@ -28,10 +28,9 @@ def _fly(rv0, delta_v, burn, period):
 
 def _near_target(offset_rtn_m, velocity_rtn_mps):
     _, target = example_states(STANDARD)
-    basis = rtn_basis(target)
     servicer = target.copy()
-    servicer[:3] += basis.T @ np.asarray(offset_rtn_m, dtype=float)
-    servicer[3:] += basis.T @ np.asarray(velocity_rtn_mps, dtype=float)
+    servicer[:3] += gauss.rtn_to_eci(np.asarray(offset_rtn_m, dtype=float), target)
+    servicer[3:] += gauss.rtn_to_eci(np.asarray(velocity_rtn_mps, dtype=float), target)
     return servicer, target
 
 
@@ -60,7 +59,7 @@ def test_the_aim_point_offset_is_in_the_targets_rtn_frame():
     correction = hold_correction(model, servicer, target, PERIOD_S, offset_rtn=offset)
     flown = _fly(servicer, correction.delta_v, BURN_S, PERIOD_S)
     target_end = _fly(target, np.zeros(3), BURN_S, PERIOD_S)
-    relative_rtn = rtn_basis(target_end) @ (flown[:3] - target_end[:3])
+    relative_rtn = gauss.eci_to_rtn(flown[:3] - target_end[:3], target_end)
     assert np.allclose(relative_rtn, offset, atol=0.05)
 
 

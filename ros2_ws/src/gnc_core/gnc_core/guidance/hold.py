@@ -20,6 +20,7 @@ import dataclasses
 
 import numpy as np
 
+from ..orbit import gauss
 from ..orbit._checks import as_vectors
 from .prediction import ProcessModel
 
@@ -37,15 +38,6 @@ class HoldCorrection:
     drift_miss: float
 
 
-def rtn_basis(rv) -> np.ndarray:
-    """Rows R (radial), T (along-track), N (orbit normal) of the RTN frame of an ECI state (6,), (3, 3)."""
-    r, v = rv[:3], rv[3:]
-    radial = r / np.linalg.norm(r)
-    normal = np.cross(r, v)
-    normal /= np.linalg.norm(normal)
-    return np.stack([radial, np.cross(normal, radial), normal])
-
-
 def hold_correction(model: ProcessModel, servicer_rv, target_rv, period: float,
                     offset_rtn=(0.0, 0.0, 0.0), dv_max: float | None = None) -> HoldCorrection:
     """The burn starting now that puts the servicer at the aim point ``period`` seconds from now.
@@ -60,7 +52,7 @@ def hold_correction(model: ProcessModel, servicer_rv, target_rv, period: float,
     if not (np.isfinite(period) and period > model.burn_duration):
         raise ValueError(f'period must be longer than the burn ({model.burn_duration} s), got {period!r}')
     target_end = model.coast(target_rv, np.array([period]))[0]
-    aim = target_end[:3] + rtn_basis(target_end).T @ np.asarray(offset_rtn, dtype=float)
+    aim = target_end[:3] + gauss.rtn_to_eci(np.asarray(offset_rtn, dtype=float), target_end)
     steps = np.concatenate([np.zeros((1, 3)), FD_STEP_MPS * np.eye(3), -FD_STEP_MPS * np.eye(3)])
     dv = np.zeros(3)
     drift = None
