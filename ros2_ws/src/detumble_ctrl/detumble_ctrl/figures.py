@@ -35,6 +35,7 @@ import numpy as np
 import yaml
 
 from gnc_core.detumble import metrics, sampled
+from gnc_sim.recorded import stamp_s, vectors
 
 STATE_TOPIC = '/attitude/state'
 COMMAND_TOPIC = '/attitude/dipole_command'
@@ -64,24 +65,16 @@ def node_params(run_dir: Path, package: str, default_name: str) -> dict[str, Any
     return {}
 
 
-def _stamp_s(row: Mapping[str, Any]) -> float:
-    return (int(row['header.stamp.sec']) * NS_PER_S + int(row['header.stamp.nanosec'])) / NS_PER_S
-
-
-def _vectors(rows, prefix: str) -> np.ndarray:
-    return np.array([[float(r[f'{prefix}.{a}']) for a in 'xyz'] for r in rows]).reshape(-1, 3)
-
-
 def history(records: Mapping[str, list]) -> dict[str, np.ndarray]:
     """t (K,) s, omega (K, 3), field (K, 3), and the dipole history t_m (M,), m (M, 3)."""
-    states = sorted(records.get(STATE_TOPIC) or [], key=_stamp_s)
-    out = {'t': np.array([_stamp_s(r) for r in states]),
-           'omega': _vectors(states, 'angular_velocity_body_radps'),
-           'field': _vectors(states, 'magnetic_field_body_t')}
+    states = sorted(records.get(STATE_TOPIC) or [], key=stamp_s)
+    out = {'t': np.array([stamp_s(r) for r in states]),
+           'omega': vectors(states, 'angular_velocity_body_radps'),
+           'field': vectors(states, 'magnetic_field_body_t')}
     commands = records.get(APPLIED_TOPIC) or records.get(COMMAND_TOPIC) or []
-    commands = sorted(commands, key=_stamp_s)
-    out['t_m'] = np.array([_stamp_s(r) for r in commands])
-    out['m'] = _vectors(commands, 'dipole_body_am2')
+    commands = sorted(commands, key=stamp_s)
+    out['t_m'] = np.array([stamp_s(r) for r in commands])
+    out['m'] = vectors(commands, 'dipole_body_am2')
     return out
 
 

@@ -38,25 +38,10 @@ from gnc_core.detumble import metrics
 from gnc_core.orbit.constants import constants_by_name
 from gnc_sim.offline_params import flatten
 from gnc_sim.orchestrator.rundir import node_parameters
+from gnc_sim.recorded import orbit_states, pyplot, stamp_s, vectors
 
-NS_PER_S = 1_000_000_000
 GUIDANCE_NODE = 'guidance'
 DEFAULT_HOLD_RADIUS_M = 100.0
-
-
-def _stamp(row, field='header.stamp') -> float:
-    return int(row[f'{field}.sec']) + int(row[f'{field}.nanosec']) / NS_PER_S
-
-
-def _vectors(rows, prefix: str) -> np.ndarray:
-    return np.array([[float(r[f'{prefix}.{a}']) for a in 'xyz'] for r in rows], dtype=float).reshape(-1, 3)
-
-
-def _states(rows):
-    """(t (K,), rv (K, 6)) of OrbitState rows, in time order."""
-    rows = sorted(rows, key=_stamp)
-    t = np.array([_stamp(r) for r in rows])
-    return t, np.hstack([_vectors(rows, 'position_eci_m'), _vectors(rows, 'velocity_eci_mps')]).reshape(-1, 6)
 
 
 def _note(text: str) -> None:
@@ -69,14 +54,14 @@ def compute(run_dir, records: Mapping[str, list]) -> dict[str, Any]:
     figures: dict[str, Any] = {'missing': {}}
     params = flatten(node_parameters(run_dir, GUIDANCE_NODE))
     constants = constants_by_name(str(params.get('constants', 'standard')))
-    figures['phases'] = [dict(name=r['name'], start_s=_stamp(r), reason=r['reason'])
+    figures['phases'] = [dict(name=r['name'], start_s=stamp_s(r), reason=r['reason'])
                          for r in sorted(records.get('/mission/phase', []), key=lambda r: int(r['sequence']))]
-    ts, xs = _states(records.get('/servicer/orbit_state', []))
-    tt, xt = _states(records.get('/target/orbit_state', []))
+    ts, xs = orbit_states(records.get('/servicer/orbit_state', []))
+    tt, xt = orbit_states(records.get('/target/orbit_state', []))
     period = 2 * math.pi * math.sqrt(_semi_major_axis(xs[0], constants.mu) ** 3 / constants.mu) if ts.size else math.nan
     figures['orbit_period_s'] = period
     rate_t, rate = _detumble(records, period, figures)
-    statuses = sorted(records.get('/guidance/status', []), key=_stamp)
+    statuses = sorted(records.get('/guidance/status', []), key=stamp_s)
     reference = _design(run_dir, statuses, ts, xs, tt, xt, params, figures)
     relative = _relative(ts, xs, tt, xt)
     burns = _burns(records)
@@ -93,12 +78,12 @@ def _semi_major_axis(rv, mu) -> float:
 
 
 def _detumble(records, period, figures):
-    states = sorted(records.get('/attitude/state', []), key=_stamp)
+    states = sorted(records.get('/attitude/state', []), key=stamp_s)
     if len(states) < 2 or not math.isfinite(period):
         figures['missing']['detumble'] = 'fewer than two attitude states (or no servicer orbit state)'
         return np.zeros(0), np.zeros(0)
-    t = np.array([_stamp(r) for r in states])
-    rate = np.linalg.norm(_vectors(states, 'angular_velocity_body_radps'), axis=1)
+    t = np.array([stamp_s(r) for r in states])
+    rate = np.linalg.norm(vectors(states, 'angular_velocity_body_radps'), axis=1)
     figures['t95_orbits'] = float(metrics.reduction_time(t, rate, period))
     figures['tF_orbits'] = float(metrics.rest_time(t, rate, period))
     figures['initial_rate_radps'] = float(rate[0])
@@ -115,7 +100,7 @@ def _design(run_dir, statuses, ts, xs, tt, xt, params, figures):
         figures['missing']['design'] = 'no online design was made (the rendezvous phase never began)'
         return None
     design = designs[0]
-    figures['design_time_s'] = t_d = _stamp(design)
+    figures['design_time_s'] = t_d = stamp_s(design)
     if str(design['fallback']) == 'True':
         figures['design_failure'] = design['message']
         figures['missing']['design'] = f'the online design failed: {design["message"]}'
@@ -147,8 +132,8 @@ def _relative(ts, xs, tt, xt):
 def _burns(records):
     """(burn_start_s, duration_s, delta_v (3,)) of what the plant flew (applied burns, else commands)."""
     rows = records.get('/servicer/applied_burn') or records.get('/servicer/impulse_command') or []
-    return [(_stamp(r, 'burn_start'), float(r['burn_duration_s']), _vectors([r], 'delta_v_eci_mps')[0])
-            for r in sorted(rows, key=lambda r: _stamp(r, 'burn_start'))]
+    return [(stamp_s(r, 'burn_start'), float(r['burn_duration_s']), vectors([r], 'delta_v_eci_mps')[0])
+            for r in sorted(rows, key=lambda r: stamp_s(r, 'burn_start'))]
 
 
 def _arrival(statuses, burns, relative, reference, params, figures):
@@ -156,7 +141,7 @@ def _arrival(statuses, burns, relative, reference, params, figures):
     if not matches:
         figures['missing']['arrival'] = 'no velocity-matching impulse was decided'
         return
-    match_decided = _stamp(matches[0])
+    match_decided = stamp_s(matches[0])
     # The matching burn: the first burn whose start is at or after its decision (the decision lead)
     index = next((k for k, b in enumerate(burns) if b[0] >= match_decided - 1e-9), None)
     if index is None:
@@ -185,14 +170,6 @@ def _arrival(statuses, burns, relative, reference, params, figures):
 
 
 # --- plots --------------------------------------------------------------------------------------------
-def _pyplot():
-    """matplotlib.pyplot on the non-interactive Agg backend (figures are written to files only)."""
-    import matplotlib
-    matplotlib.use('Agg')
-    import matplotlib.pyplot as plt
-    return plt
-
-
 def _mark_phases(ax, phases):
     for p in phases[1:]:
         ax.axvline(p['start_s'], color='k', lw=0.7, ls='--')
@@ -202,7 +179,7 @@ def _mark_phases(ax, phases):
 
 def _plots(run_dir, figures, rate_t, rate, relative, orbits, reference, records, burns) -> list[str]:
     """Write the plots; returns their file names."""
-    plt = _pyplot()
+    plt = pyplot()
     written = []
 
     def save(fig, name):
@@ -233,10 +210,10 @@ def _plots(run_dir, figures, rate_t, rate, relative, orbits, reference, records,
     if orbits[0].size and orbits[2].size and figures.get('design_time_s') is not None:
         _plot_transfer(plt, save, figures, orbits, reference)
     fig, axes = plt.subplots(2, 1, figsize=(8, 5))
-    commands = sorted(records.get('/attitude/dipole_command', []), key=_stamp)
+    commands = sorted(records.get('/attitude/dipole_command', []), key=stamp_s)
     if commands:
-        t_m = np.array([_stamp(r) for r in commands])
-        axes[0].plot(t_m, _vectors(commands, 'dipole_body_am2'), lw=0.5)
+        t_m = np.array([stamp_s(r) for r in commands])
+        axes[0].plot(t_m, vectors(commands, 'dipole_body_am2'), lw=0.5)
         axes[0].set_xlim(0, figures.get('design_time_s') or t_m[-1])
     axes[0].set_ylabel('dipole, body [A m^2]')
     if burns:

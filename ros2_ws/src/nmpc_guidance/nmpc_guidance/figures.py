@@ -36,8 +36,8 @@ from gnc_core.guidance import table1
 from gnc_core.orbit import elements as el
 from gnc_sim.offline_params import flatten
 from gnc_sim.orchestrator.rundir import node_parameters
+from gnc_sim.recorded import orbit_states, pyplot, stamp_s
 
-NS_PER_S = 1_000_000_000
 GUIDANCE_NODE = 'guidance'
 
 
@@ -52,16 +52,6 @@ def solve_times(run_dir: Path) -> list[float]:
     with open(path, newline='') as handle:
         return [float(row['wall_time_s']) for row in csv.DictReader(handle)
                 if row['kind'] in ('tracking', 'final', 'midcourse')]
-
-
-def _stamp(row, field='header.stamp') -> float:
-    return int(row[f'{field}.sec']) + int(row[f'{field}.nanosec']) / NS_PER_S
-
-
-def _states(rows):
-    keys = [f'position_eci_m.{c}' for c in 'xyz'] + [f'velocity_eci_mps.{c}' for c in 'xyz']
-    pairs = sorted((_stamp(r), [float(r[k]) for k in keys]) for r in rows)
-    return np.array([p[0] for p in pairs]), np.array([p[1] for p in pairs])
 
 
 def _boolean(value) -> bool:
@@ -102,8 +92,8 @@ def compute(run_dir, records: Mapping[str, list]) -> dict[str, Any]:
     mu = reference.mu
     figures['reference_delta_v_mps'] = reference.total_delta_v
     figures['reference_t_final_s'] = reference.transfer_time
-    commands = sorted(records.get('/servicer/impulse_command', []), key=lambda r: _stamp(r, 'burn_start'))
-    statuses = sorted(records.get('/guidance/status', []), key=lambda r: _stamp(r))
+    commands = sorted(records.get('/servicer/impulse_command', []), key=lambda r: stamp_s(r, 'burn_start'))
+    statuses = sorted(records.get('/guidance/status', []), key=lambda r: stamp_s(r))
     dvs = [np.array([float(c[f'delta_v_eci_mps.{a}']) for a in 'xyz']) for c in commands]
     figures['total_delta_v_mps'] = float(sum(np.linalg.norm(d) for d in dvs))
     figures['delta_v_overhead_mps'] = figures['total_delta_v_mps'] - reference.total_delta_v
@@ -112,23 +102,23 @@ def compute(run_dir, records: Mapping[str, list]) -> dict[str, Any]:
     figures['completed'] = any(int(st['horizon']) == reference.n_impulses for st in statuses)
     horizons = []
     for s in statuses:
-        horizons.append(dict(horizon=int(s['horizon']), stamp_s=_stamp(s), cost=float(s['cost']),
+        horizons.append(dict(horizon=int(s['horizon']), stamp_s=stamp_s(s), cost=float(s['cost']),
                              predicted_miss_m=float(s['predicted_miss_m']),
                              generations=int(s['generations']),
                              fallback=_boolean(s.get('fallback', False)), message=str(s.get('message', ''))))
     kinds = _kinds([h['horizon'] for h in horizons], reference.n_impulses)
     for h, c, d, kind in zip(horizons, commands, dvs, kinds):
-        h['burn_start_s'] = _stamp(c, 'burn_start')
+        h['burn_start_s'] = stamp_s(c, 'burn_start')
         h['delta_v_mps'] = float(np.linalg.norm(d))
         h['kind'] = kind
     figures['horizons'] = horizons
-    ts, xs = _states(records.get('/servicer/orbit_state', []))
-    tt, xt = _states(records.get('/target/orbit_state', []))
+    ts, xs = orbit_states(records.get('/servicer/orbit_state', []))
+    tt, xt = orbit_states(records.get('/target/orbit_state', []))
     figures['t_final_s'] = None
     if figures['completed'] and ts.size and tt.size:
         last = commands[-1]
         burn = float(last['burn_duration_s'])
-        t_n = _stamp(last, 'burn_start') + 0.5 * burn
+        t_n = stamp_s(last, 'burn_start') + 0.5 * burn
         figures['t_final_s'] = t_n
         common = np.intersect1d(np.round(ts, 6), np.round(tt, 6))
         s_idx = np.searchsorted(np.round(ts, 6), common)
@@ -169,10 +159,10 @@ def _table2(ts, xs, commands, dvs, kinds, mu):
     the paper, ``omega_paper_deg`` = -argp, the paper's omega under its literal convention (errata).
     ``ended_by`` is the kind of the command that ends the coast (tracking, final, midcourse, match).
     """
-    edges = [0.0] + [_stamp(c, 'burn_start') for c in commands]
-    ends = [_stamp(c, 'burn_start') + float(c['burn_duration_s']) for c in commands]
+    edges = [0.0] + [stamp_s(c, 'burn_start') for c in commands]
+    ends = [stamp_s(c, 'burn_start') + float(c['burn_duration_s']) for c in commands]
     starts = [0.0] + ends
-    impulse_times = [0.0] + [_stamp(c, 'burn_start') + 0.5 * float(c['burn_duration_s']) for c in commands]
+    impulse_times = [0.0] + [stamp_s(c, 'burn_start') + 0.5 * float(c['burn_duration_s']) for c in commands]
     rows = []
     for i in range(len(edges)):
         end = edges[i + 1] if i + 1 < len(edges) else ts[-1] + 1
@@ -255,16 +245,8 @@ def _pair_with_reference(flown):
     return out
 
 
-def _pyplot():
-    """matplotlib.pyplot on the non-interactive Agg backend (figures are written to files only)."""
-    import matplotlib
-    matplotlib.use('Agg')
-    import matplotlib.pyplot as plt
-    return plt
-
-
 def _plot(run_dir, common, dist, ts, ref_dist, xs, xt, reference, t_n):
-    plt = _pyplot()
+    plt = pyplot()
     fig, ax = plt.subplots(figsize=(7, 4))
     ax.semilogy(common, np.maximum(dist, 1e-3) / 1e3, label='servicer - target')
     ax.semilogy(ts, np.maximum(ref_dist, 1e-3) / 1e3, label='servicer - reference X_d')
@@ -316,9 +298,9 @@ def _reference_partner(kinds):
 
 def _plot_control(run_dir, commands, dvs, reference, burn_duration):
     """Fig. 8: the commanded acceleration u(t) = dv / burn over each burn, ECI components, beside u_d."""
-    plt = _pyplot()
+    plt = pyplot()
     fig, axes = plt.subplots(3, 1, figsize=(7, 6), sharex=True)
-    starts = [_stamp(c, 'burn_start') for c in commands]
+    starts = [stamp_s(c, 'burn_start') for c in commands]
     ref_starts = reference.impulse_times - 0.5 * burn_duration
     for c, ax in enumerate(axes):
         for series, times, label, style in ((dvs, starts, 'NMPC u (commanded)', '-'),
@@ -339,7 +321,7 @@ def _plot_control(run_dir, commands, dvs, reference, burn_duration):
 def _plot_delta_v(run_dir, flown, kinds, reference):
     """Fig. 11: commanded minus reference Delta v per impulse, ECI components (a mid-course burn's
     reference is zero), beside the commanded Delta v itself."""
-    plt = _pyplot()
+    plt = pyplot()
     partner = _reference_partner(kinds)
     matched = np.array([reference[k] if k is not None and k < len(reference) else np.zeros(3) for k in partner])
     fig, axes = plt.subplots(3, 2, figsize=(10, 6), sharex=True)
