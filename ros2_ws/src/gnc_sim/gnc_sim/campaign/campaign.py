@@ -3,7 +3,9 @@
 Layout of ``DIR`` (docs/campaigns.md)::
 
     DIR/campaign.json            every run (seed, swept values, status, reason, scalar figures, wall
-                                 time) and the statistics per figure and sweep value combination
+                                 time) and the statistics per figure and sweep value combination;
+                                 rewritten while the campaign runs (``complete: false``, at most every
+                                 PARTIAL_INTERVAL_S) so an overnight campaign can be read before it ends
     DIR/campaign.md              the key figures' tables (median, percentiles, worst per combination)
     DIR/plots/*.png              histogram per key figure; key figure versus each swept parameter
     DIR/runs/<seed>-<values>/    each run's own ./gnc run folder (results.json, CSVs, bag, logs),
@@ -26,6 +28,8 @@ from gnc_sim.orchestrator.scenario import load_scenario, resolve_path
 from . import engine, report
 from .plan import PlanError, Sweep, parse_sweep, plan
 from .task import finished_ok
+
+PARTIAL_INTERVAL_S = 10.0     # campaign.json is rewritten at most this often while runs finish [s]
 
 
 def default_out(scenario_name: str) -> Path:
@@ -84,12 +88,23 @@ def run_campaign(scenario: str, seeds: list[int] | None = None, sweeps: list[str
     jobs = _jobs(scenario_file, out, runs, fixed, in_process, run_timeout_s)
     records: dict[str, dict] = {}
     meter = engine.Progress(total=len(jobs), stream=stream, enabled=progress)
+    identity = {'scenario': scenario_file.stem, 'scenario_file': str(scenario_file), 'fixed': fixed,
+                'in_process': in_process, 'seeds': [s for s in dict.fromkeys(r.seed for r in runs)],
+                'sweeps': [{'key': s.key, 'values': list(s.values), 'texts': list(s.texts)} for s in sweeps],
+                'planned': len(jobs)}
+    last_partial = [time.monotonic()]
+
+    def document_of(extra: dict) -> dict:
+        return report.build({**identity, **extra}, [records[j['name']] for j in jobs if j['name'] in records])
 
     def on_record(rec: dict) -> None:
         records[rec['name']] = rec
         meter.finished(rec['status'] == 'ok', skipped=rec.get('skipped', False))
         if rec['status'] != 'ok' and progress:
             print(f"campaign: run {rec['name']} failed: {rec['failure_reason']}", file=stream, flush=True)
+        if time.monotonic() - last_partial[0] >= PARTIAL_INTERVAL_S and len(records) < len(jobs):
+            report.write_json(out / 'campaign.json', document_of({'complete': False}))
+            last_partial[0] = time.monotonic()
 
     todo = []
     for job in jobs:              # resuming: a run already ok on disk is not run again
@@ -102,12 +117,9 @@ def run_campaign(scenario: str, seeds: list[int] | None = None, sweeps: list[str
     how = engine.execute(todo, on_record, meter, workers=workers, scheduler=scheduler, serial=serial,
                          retries=retries)
     meter.show(running=0, force=True)
-    meta = {'scenario': scenario_file.stem, 'scenario_file': str(scenario_file), 'fixed': fixed,
-            'in_process': in_process, 'seeds': [s for s in dict.fromkeys(r.seed for r in runs)],
-            'sweeps': [{'key': s.key, 'values': list(s.values), 'texts': list(s.texts)} for s in sweeps],
-            'planned': len(jobs), 'executed': len(todo), 'wall_time_s': time.monotonic() - started,
-            'finished_utc': dt.datetime.now(dt.timezone.utc).isoformat(timespec='seconds'), **how}
-    document = report.build(meta, [records[j['name']] for j in jobs if j['name'] in records])
+    document = document_of({'complete': True, 'executed': len(todo), 'wall_time_s': time.monotonic() - started,
+                            'finished_utc': dt.datetime.now(dt.timezone.utc).isoformat(timespec='seconds'),
+                            **how})
     report.write_json(out / 'campaign.json', document)
     (out / 'campaign.md').write_text(report.markdown(document))
     if make_plots and document['key_figures']:

@@ -107,15 +107,19 @@ def _running(client, keys: set) -> int:
 
 
 def run_dask(client, jobs: list[dict], on_record: Callable[[dict], None], progress: Progress,
-             retries: int = 2) -> None:
-    """Submit every job to the cluster behind ``client``; resubmit a failed task up to ``retries``
-    times; every job ends in ``on_record`` (ok, failed run, or failed task with the reason)."""
+             retries: int = 2, task: Callable[[dict], dict] = run_one) -> None:
+    """Submit ``task(job)`` for every job to the cluster behind ``client``; resubmit a failed task
+    up to ``retries`` times; every job ends in ``on_record`` (ok, failed run, or failed task with the
+    reason). ``task`` is :func:`run_one` but for the engine's own tests."""
     from distributed import wait
     tries: dict[str, int] = {}
     pending = {}
+
+    def submit(job: dict):
+        return client.submit(task, job, pure=False, key=f"campaign-run-{job['name']}-{os.urandom(4).hex()}")
+
     for job in jobs:
-        future = client.submit(run_one, job, pure=False, key=f"campaign-run-{job['name']}-{os.urandom(4).hex()}")
-        pending[future] = job
+        pending[submit(job)] = job
         tries[job['name']] = 1
     while pending:
         if progress.due():
@@ -133,9 +137,7 @@ def run_dask(client, jobs: list[dict], on_record: Callable[[dict], None], progre
                 tries[job['name']] += 1
                 print(f"campaign: run {job['name']}: task lost ({outcome}); retry "
                       f"{tries[job['name']] - 1} of {retries}", file=progress.stream, flush=True)
-                again = client.submit(run_one, job, pure=False,
-                                      key=f"campaign-run-{job['name']}-{os.urandom(4).hex()}")
-                pending[again] = job
+                pending[submit(job)] = job
             else:
                 on_record(_failed_record(job, f"task failed {tries[job['name']]} times, last: {outcome}"))
 
