@@ -81,6 +81,7 @@ attitude_plant:
       max_dipole_am2: 2.0                # per coil
       saturation: clip
       control_period_s: 0.2
+      control_period_after_detumble_s: 1.0   # rate damping at 1 s once the rendezvous begins (plant and controller then work at 1 s ticks)
     orbit_source: orbit_state            # the field at the orbit plant's servicer position
     orbit_state_topic: /servicer/orbit_state
     orbit_state_period_s: 1.0            # the orbit plant's period; two-body prediction in between

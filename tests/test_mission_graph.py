@@ -1,5 +1,5 @@
 """The mission (scenarios/mission.yaml) through the orchestrator, real processes over DDS, shortened:
-1 s ticks and a 1 s control period, a gentler tumble (|omega0| = 0.039 rad/s) and a release phase with
+1 s ticks and a 1 s control period (5 s once the rendezvous begins), a gentler tumble (|omega0| = 0.039 rad/s) and a release phase with
 a rendezvous inside 5,000 s (the target 60 deg further back), so the whole story (detumble, online
 design, five NMPC impulses, the hold) fits in 6,000 s of sim time. The full mission's figures are in
 docs/mission-results.md (``./gnc run``).
@@ -25,7 +25,8 @@ pytestmark = [pytest.mark.ros, pytest.mark.timeout(1500)]
 QUICK = ['sim_clock.step_s=1.0', 'sim_clock.end_s=6000.0', 'attitude_plant.control_period_s=1.0',
          'detumble_ctrl.control_period_s=1.0', 'attitude_plant.initial_rate_radps=[0.02,-0.03,-0.015]',
          'mission_manager.rate_threshold_radps=0.005', 'mission_manager.dwell_s=60.0',
-         'orbit_plant.target.true_anomaly_deg=-60.0', 'guidance.reference.max_transfer_time_s=5000.0']
+         'orbit_plant.target.true_anomaly_deg=-60.0', 'guidance.reference.max_transfer_time_s=5000.0',
+         'attitude_plant.control_period_after_detumble_s=5.0', 'detumble_ctrl.control_period_after_detumble_s=5.0']
 NS = 1_000_000_000
 
 
@@ -82,6 +83,15 @@ def test_the_mission_detumbles_then_designs_flies_and_holds(runs):
     applied = (run_dir / 'servicer__applied_burn.csv').read_text().splitlines()[1:]
     assert len(applied) == len(commands) >= 8
     assert 0.0 < figures['delta_v_overhead_mps'] < 200.0
+    # the attitude loop: a command every 1 s tick while detumbling, every 5 s from the first multiple
+    # of 5 s after the phase change on (control_period_after_detumble_s; plant and controller agree)
+    rows = (run_dir / 'attitude__dipole_command.csv').read_text().splitlines()[1:]
+    stamps = [int(r.split(',')[0]) + int(r.split(',')[1]) / NS for r in rows]
+    switch = (int(rendezvous['start_s']) // 5 + 1) * 5.0
+    before = [t for t in stamps if t <= switch]
+    assert before == [float(k) for k in range(int(switch) + 1)]
+    assert [t for t in stamps if t > switch] == [switch + 5.0 * k for k in range(1, len(stamps) - len(before) + 1)]
+    assert stamps[-1] > 5000.0
     # the end-of-run summary names the key figures
     assert 'final_distance_m = ' in proc.stderr and 'hold_within_radius = True' in proc.stderr
     assert 'figures: done in' not in proc.stderr          # --no-progress: no progress lines

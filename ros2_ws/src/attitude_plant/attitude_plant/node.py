@@ -68,7 +68,7 @@ from rclpy.node import Node
 
 from gnc_core.attitude import plant, sensors
 from gnc_core.detumble import laws, sampled
-from gnc_sim import lockstep, on_demand
+from gnc_sim import control_schedule, lockstep, on_demand
 from gnc_sim.lockstep import ParameterError
 from gnc_sim.attitude_plant_params import describe_field_model, plant_config
 
@@ -80,6 +80,7 @@ MAGNETOMETER_TOPIC = '/attitude/magnetometer'
 GYRO_TOPIC = '/attitude/gyro'
 COMMAND_TOPIC = '/attitude/dipole_command'
 APPLIED_TOPIC = '/attitude/applied_dipole'
+PHASE_TOPIC = '/mission/phase'
 
 
 class AttitudePlant(Node):
@@ -97,6 +98,7 @@ class AttitudePlant(Node):
                                            c['step_angle'], c['max_step'],
                                            orbit_mu=c['orbit_constants'].mu)
         self.period_ns = c['control_period_ns']
+        self.schedule = sampled.ControlSchedule(self.period_ns, c['control_period_after_ns'])
         self.instruments = instruments.Instruments(c['sensors'], c['seed'], self.period_ns,
                                                    c['duty_off_ns'])
         self.held = np.zeros(3)                  # dipole applied now [A m^2, body]
@@ -123,6 +125,9 @@ class AttitudePlant(Node):
         self.create_subscription(DipoleCommand, COMMAND_TOPIC, self._on_command, lockstep.DATA_QOS)
         self.participant = lockstep.LockstepParticipant(self, self._on_tick)
         self.orbit_period_ns = self._orbit_period_ns()
+        if self.schedule.after_ns:
+            from gnc_msgs.msg import MissionPhase
+            self.create_subscription(MissionPhase, PHASE_TOPIC, self._on_phase, lockstep.DATA_QOS)
         o = c['orbit']
         self.get_logger().info(
             f'attitude plant: r = {o.radius_m:.1f} m, T = {o.period_s:.3f} s, '
@@ -159,7 +164,19 @@ class AttitudePlant(Node):
         return True
 
     def _needs_command(self) -> bool:
-        return sampled.is_control_instant(self.model.t_ns, self.period_ns)
+        return self.schedule.is_control_instant(self.model.t_ns)
+
+    def _on_phase(self, msg) -> None:
+        """Leaving the detumble phase: from the controller's switch on (the same message, the
+        same rule) the plant works only at its control instants and orbit-state instants."""
+        if msg.phase == msg.DETUMBLE or self.schedule.switch_ns is not None:
+            return
+        after = self.schedule.after_ns
+        working = math.gcd(after, self.orbit_period_ns) if self.orbit_mode and self.orbit_period_ns > 0 else after
+        switch = control_schedule.switch_from_phase(self, self.schedule, msg, working)
+        self.get_logger().info(
+            f'phase {msg.name!r}: control period {after / lockstep.NS_PER_S} s from '
+            f't={lockstep.format_time(switch)} s; this plant works every {working / lockstep.NS_PER_S} s from then')
 
     def _try_step(self) -> bool:
         """Step to the parked tick if its command is here (or none is due at the state's time)."""
@@ -261,10 +278,8 @@ class AttitudePlant(Node):
 
     def _check_skipped_instant(self, t_ns: int) -> None:
         """A control instant strictly inside the step would be missed: say so (configuration)."""
-        if self.period_ns <= 0:
-            return
-        next_instant = (self.model.t_ns // self.period_ns + 1) * self.period_ns
-        if next_instant < t_ns:
+        next_instant = self.schedule.next_instant(self.model.t_ns)
+        if next_instant is not None and next_instant < t_ns:
             self.rejected['skipped'] += 1
             if self.rejected['skipped'] == 1:
                 self.get_logger().error(

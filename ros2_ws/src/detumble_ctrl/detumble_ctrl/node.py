@@ -33,6 +33,7 @@ from rclpy.node import Node
 
 from gnc_core.detumble import sampled
 from gnc_sim import attitude_params as params
+from gnc_sim import control_schedule
 from gnc_sim import lockstep
 
 from . import core
@@ -41,6 +42,7 @@ STATE_TOPIC = '/attitude/state'
 MAGNETOMETER_TOPIC = '/attitude/magnetometer'
 GYRO_TOPIC = '/attitude/gyro'
 COMMAND_TOPIC = '/attitude/dipole_command'
+PHASE_TOPIC = '/mission/phase'
 
 
 def controller_config(node) -> dict:
@@ -54,6 +56,7 @@ def controller_config(node) -> dict:
     orbit = params.declare_orbit(node)
     limit, mode = params.declare_saturation(node)
     period_ns = params.declare_control_period_ns(node)
+    after_ns = params.declare_control_period_after_ns(node, period_ns)
     gain = lockstep.number('gain_nms', params.get(
         node, 'gain_nms', 0.0, 'Rate gain k_w [N m s]; 0 = gain_scale times the nominal gain (30) '
         'k-bar_w = 2 Omega (1 + sin xi_m) J_min'), minimum=0.0)
@@ -73,7 +76,8 @@ def controller_config(node) -> dict:
         "What the law is fed: 'truth' (the plant's /attitude/state) or 'sensors' (its "
         '/attitude/magnetometer and /attitude/gyro measurements of the same stamp)'), core.INPUTS)
     d = core.design(inertia, orbit, law, gain, scale, gain_xi, gain_xi_deg, mean_field, limit, mode)
-    return dict(design=d, inertia=inertia, orbit=orbit, control_period_ns=period_ns, inputs=inputs)
+    return dict(design=d, inertia=inertia, orbit=orbit, control_period_ns=period_ns,
+                control_period_after_ns=after_ns, inputs=inputs)
 
 
 class DetumbleController(Node):
@@ -88,6 +92,7 @@ class DetumbleController(Node):
         self.config = controller_config(self)
         self.design = self.config['design']
         self.period_ns = self.config['control_period_ns']
+        self.schedule = sampled.ControlSchedule(self.period_ns, self.config['control_period_after_ns'])
         self.law = core.sampled_law(self.design)
         self._received_ns: int | None = None     # stamp of the newest state received
         self.sensor_inputs = self.config['inputs'] == 'sensors'
@@ -103,6 +108,9 @@ class DetumbleController(Node):
         else:
             self.create_subscription(AttitudeState, STATE_TOPIC, self._on_state, lockstep.DATA_QOS)
         self.participant = lockstep.LockstepParticipant(self, self._on_tick)
+        if self.schedule.after_ns:
+            from gnc_msgs.msg import MissionPhase
+            self.create_subscription(MissionPhase, PHASE_TOPIC, self._on_phase, lockstep.DATA_QOS)
         d = self.design
         extra = (f', |b_mean| = {d.mean_field_t:.6e} T, K = {d.bdot_gain:.6e} A m^2 s/T'
                  if d.bdot_gain is not None else '')
@@ -111,11 +119,22 @@ class DetumbleController(Node):
             f'{d.gain_scale:.6g} x k_omega_bar ({d.nominal_gain_nms:.9e} N m s, eq. (30) with '
             f'xi_m = {math.degrees(d.xi_m_rad):.6f} deg ({d.gain_xi})){extra}; coils '
             f'{d.max_dipole_am2} A m^2 ({d.saturation}); control period '
-            f'{self.period_ns / lockstep.NS_PER_S} s (0 = every state); inputs '
-            f'{self.config["inputs"]}')
+            f'{self.period_ns / lockstep.NS_PER_S} s (0 = every state)'
+            + (f', {self.schedule.after_ns / lockstep.NS_PER_S} s after the detumble phase'
+               if self.schedule.after_ns else '') + f'; inputs {self.config["inputs"]}')
 
     def _on_tick(self, t_ns: int) -> bool:
         return self._received_ns is not None and self._received_ns >= t_ns
+
+    def _on_phase(self, msg) -> None:
+        """Leaving the detumble phase: the slower control period from the first multiple of it
+        after the phase's stamp (the plant switches at the same instant, from the same message)."""
+        if msg.phase == msg.DETUMBLE or self.schedule.switch_ns is not None:
+            return
+        switch = control_schedule.switch_from_phase(self, self.schedule, msg, self.schedule.after_ns)
+        self.get_logger().info(
+            f'phase {msg.name!r} from t={lockstep.format_time(lockstep.stamp_to_ns(msg.header.stamp))} s: '
+            f'control period {self.schedule.after_ns / lockstep.NS_PER_S} s from t={lockstep.format_time(switch)} s')
 
     def _on_state(self, msg) -> None:
         w, b, q = msg.angular_velocity_body_radps, msg.magnetic_field_body_t, msg.q_orbit_to_body
@@ -155,7 +174,7 @@ class DetumbleController(Node):
         pending = self.participant.pending_ns
         problem = core.check_state(omega, field, quaternion)
         t_s = stamp / lockstep.NS_PER_S
-        if sampled.is_control_instant(stamp, self.period_ns):
+        if self.schedule.is_control_instant(stamp):
             if problem is not None:
                 self._count('bad_state', f'state at t={lockstep.format_time(stamp)} s rejected: '
                                          f'{problem}; commanding zero dipole')

@@ -131,6 +131,26 @@ def declare_control_period_ns(node: Node) -> int:
     return period_ns
 
 
+def declare_control_period_after_ns(node: Node, period_ns: int) -> int:
+    """``control_period_after_detumble_s``: the control period once ``/mission/phase`` leaves the
+    detumble phase (a slower rate-damping loop while guidance flies; 0 = no change), a whole
+    multiple of ``control_period_s``: :class:`gnc_core.detumble.sampled.ControlSchedule`."""
+    name = 'control_period_after_detumble_s'
+    after = lockstep.number(name, get(
+        node, name, 0.0,
+        'Control period once the mission manager leaves the detumble phase on /mission/phase [s] '
+        '(from the first multiple of it after the phase change); 0 = control_period_s throughout. '
+        'Give the plant and the controller the same value; a whole multiple of control_period_s and '
+        "of the clock step (the plant and controller then work only at those ticks)"), minimum=0.0)
+    after_ns = round(after * NS_PER_S)
+    if after > 0.0 and abs(after_ns - after * NS_PER_S) > 1e-3:
+        raise ParameterError(name, f'must be a whole number of nanoseconds, got {after!r}')
+    if after_ns and period_ns and after_ns % period_ns:
+        raise ParameterError(name, f'must be a whole multiple of control_period_s '
+                                   f'({period_ns / NS_PER_S:g} s), got {after!r}')
+    return after_ns
+
+
 def declare_saturation(node: Node) -> tuple[float, str]:
     limit = lockstep.number('max_dipole_am2', get(
         node, 'max_dipole_am2', 2.0, 'Saturation of each magnetorquer coil [A m^2] (paper: 2)'),

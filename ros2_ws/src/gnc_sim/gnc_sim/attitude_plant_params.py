@@ -68,6 +68,7 @@ def plant_config(node) -> dict:
     orbit = declare_field_model(node, params.declare_orbit(node))
     limit, mode = params.declare_saturation(node)
     period_ns = params.declare_control_period_ns(node)
+    after_ns = params.declare_control_period_after_ns(node, period_ns)
     step_angle = lockstep.number('step_angle_rad', params.get(
         node, 'step_angle_rad', 0.1,
         'RK4 sub-step as a rotation angle: h = step_angle_rad / |omega| (at most max_step_s); '
@@ -93,8 +94,12 @@ def plant_config(node) -> dict:
     sensing = declare_instruments(node, period_ns)
     if source == 'orbit_state' and sensing['duty_off_ns'] > 0:
         raise ParameterError('duty_off_s', 'duty cycling needs orbit_source = parameters')
+    if after_ns and sensing['duty_off_ns'] > 0:
+        raise ParameterError('control_period_after_detumble_s', 'a period change needs duty_off_s = 0 '
+                                                                '(the duty windows follow one period)')
     return dict(inertia=inertia, omega0=np.array(omega0), q0=np.array(q_raw), orbit=orbit,
                 max_dipole=limit, saturation=mode, control_period_ns=period_ns,
+                control_period_after_ns=after_ns,
                 step_angle=step_angle, max_step=max_step, orbit_source=source,
                 orbit_state_topic=topic, spacecraft=spacecraft,
                 orbit_state_period_ns=orbit_period_ns, orbit_constants=constants, **sensing)

@@ -216,6 +216,7 @@ class LockstepParticipant:
         self.fault_crash_at_ns = _fault_time_ns('fault_crash_at_s', declare(
             node, 'fault_crash_at_s', -1.0,
             'Fault injection: exit with code 7 at this sim time [s]; negative = off'))
+        self._switch: tuple[int, int] | None = None   # (from t [ns], period [ns]): set_period
         self.last_tick_ns: int | None = None   # newest tick passed to on_tick
         self.pending_ns: int | None = None     # that tick, while not yet acknowledged
         self.acked_ns: int | None = None       # newest tick acknowledged
@@ -240,7 +241,7 @@ class LockstepParticipant:
             else:
                 self._refuse(t_ns, last)
             return
-        if not clock_core.is_due(t_ns, self.period_ns, first=last is None):
+        if not clock_core.is_due(t_ns, self.period_at(t_ns), first=last is None):
             self.not_due += 1            # the clock does not wait for us at this tick
             return
         if self.pending_ns is not None:
@@ -283,9 +284,27 @@ class LockstepParticipant:
         self.acked_ns = t_ns
         self._send(t_ns)
 
+    def set_period(self, period_ns: int, from_ns: int) -> None:
+        """Work on (and be waited for at) the ticks at multiples of ``period_ns`` from the tick
+        at ``from_ns`` on (a mode change, decided by the node at a tick before ``from_ns``; the
+        acknowledgements before it announce ``from_ns`` at the latest, so the clock waits there)."""
+        if self.last_tick_ns is not None and from_ns <= self.last_tick_ns:
+            raise ValueError(f'a period change from t={format_time(from_ns)} s is in the past '
+                             f'(the newest tick is t={format_time(self.last_tick_ns)} s)')
+        self._switch = (from_ns, period_ns)
+
+    def period_at(self, t_ns: int) -> int:
+        """The lockstep period in force at ``t_ns`` [ns] (0 = every tick)."""
+        if self._switch is not None and t_ns >= self._switch[0]:
+            return self._switch[1]
+        return self.period_ns
+
     def next_due_ns(self, t_ns: int) -> int:
         """The next tick after ``t_ns`` this node works on [ns]; 0 = the next one (period 0)."""
-        return clock_core.next_due_ns(t_ns, self.period_ns)
+        due = clock_core.next_due_ns(t_ns, self.period_at(t_ns))
+        if self._switch is not None and t_ns < self._switch[0] and due > self._switch[0]:
+            return self._switch[0]
+        return due
 
     def _send(self, t_ns: int) -> None:
         stamp, due = self._ack.stamp, self._ack.next_due

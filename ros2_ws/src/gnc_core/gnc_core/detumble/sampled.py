@@ -138,6 +138,59 @@ def is_control_instant(t_ns: int, control_period_ns: int) -> bool:
     return control_period_ns <= 0 or t_ns % control_period_ns == 0
 
 
+@dataclass
+class ControlSchedule:
+    """The control instants of the sampled law when the control period changes once, at a mode
+    change (the mission leaving its detumble phase): ``period_ns`` before it, ``after_ns`` from the
+    switch on (0: no change). The plant and the controller each hold one, fed the same decision
+    time, so that each still knows the other's instants without watching the traffic.
+
+    The switch is at the first whole multiple of ``after_ns`` strictly after the decision time
+    (:meth:`switch_after`): a tick both nodes reach later than the decision, and a control instant
+    of the old period too (``after_ns`` is a whole multiple of ``period_ns``), so no instant is
+    missed or doubled at the change. Times in integer ns of sim time.
+    """
+
+    period_ns: int
+    after_ns: int = 0
+    switch_ns: int | None = None
+
+    def __post_init__(self) -> None:
+        if self.after_ns < 0 or self.period_ns < 0:
+            raise ValueError(f'control periods must be >= 0, got {self.period_ns} and {self.after_ns} ns')
+        if self.after_ns and self.period_ns and self.after_ns % self.period_ns:
+            raise ValueError(f'the period after the change ({self.after_ns} ns) must be a whole '
+                             f'multiple of the period before it ({self.period_ns} ns)')
+
+    def switch_after(self, decided_ns: int) -> int | None:
+        """Fix the switch from a decision at ``decided_ns``; returns the switch time (None when
+        the period does not change). A second decision keeps the first switch."""
+        if self.after_ns <= 0:
+            return None
+        if self.switch_ns is None:
+            self.switch_ns = (decided_ns // self.after_ns + 1) * self.after_ns
+        return self.switch_ns
+
+    def period_at(self, t_ns: int) -> int:
+        """The control period in force at ``t_ns`` [ns]."""
+        switched = self.switch_ns is not None and t_ns >= self.switch_ns
+        return self.after_ns if switched else self.period_ns
+
+    def is_control_instant(self, t_ns: int) -> bool:
+        """:func:`is_control_instant` with the period in force at ``t_ns``."""
+        return is_control_instant(t_ns, self.period_at(t_ns))
+
+    def next_instant(self, t_ns: int) -> int | None:
+        """The first control instant strictly after ``t_ns`` [ns]; None for period 0 (every state)."""
+        period = self.period_at(t_ns)
+        if period <= 0:
+            return self.switch_ns if self.switch_ns is not None and self.switch_ns > t_ns else None
+        candidate = (t_ns // period + 1) * period
+        if self.switch_ns is not None and t_ns < self.switch_ns <= candidate:
+            return self.switch_ns
+        return candidate
+
+
 def coils_on_at(t_ns: int, period_ns: int, duty_off_ns: int) -> bool:
     """Whether the coils drive at the sample instant t_ns (the left limit): False in the off windows
     (t_k - duty_off, t_k] of every control instant t_k = k * period (none without duty cycling)."""
