@@ -171,3 +171,54 @@ def test_good_periods_pass_the_static_check():
     assert core.check_period('orbit_plant', 1.0, config) == NS
     assert core.check_period('attitude_plant', 0.0, config) == 0
     assert core.check_period('detumble', 0.2, config) == STEP
+
+
+# --- followers: the ticks only the recorder would be due at are not published ----------------
+
+def run_with_follower(clock: ClockCore, periods: dict[str, int], follower: str) -> dict[int, list[str]]:
+    """A whole run in which ``follower`` acknowledges with FOLLOW_NS; tick time -> who was waited for."""
+    waited = {}
+    while clock.can_publish(0.0):
+        t_ns = clock.publish(0.0)
+        due = clock.waiting_for()
+        for index, name in enumerate(due):
+            next_due = core.FOLLOW_NS if name == follower else core.next_due_ns(t_ns, periods[name])
+            result = clock.acknowledge(name, t_ns, next_due)
+            assert result == (core.COMPLETE if index == len(due) - 1 else core.ACCEPTED), name
+        waited[t_ns] = due
+    assert clock.finished and not clock.error
+    return waited
+
+
+def test_a_clock_skips_the_ticks_only_a_follower_is_due_at():
+    """Loops at 1 s on a 0.2 s clock with the recorder following: ticks 0, 1, 2, 3 s and the end
+    (3.2 s is the last tick: it always goes out) and nothing in between, every one with the
+    recorder waited for; with a 0.2 s participant in the graph nothing is skipped."""
+    periods = {'orbit_plant': NS, 'guidance': NS, 'recorder': 0}
+    clock = make(end_s=3.2, names=tuple(periods))
+    waited = run_with_follower(clock, periods, 'recorder')
+    assert list(waited) == [0, NS, 2 * NS, 3 * NS, 3_200_000_000]
+    assert all('recorder' in names for names in waited.values())
+    assert waited[NS] == ['guidance', 'orbit_plant', 'recorder'] and waited[3_200_000_000] == ['recorder']
+    assert clock.ticks_published == 5 and clock.skipped == 12
+    assert clock.skipped + clock.ticks_published == clock.config.tick_count
+    with_fast = {**periods, 'attitude_plant': STEP}
+    clock = make(end_s=3.2, names=tuple(with_fast))
+    assert len(run_with_follower(clock, with_fast, 'recorder')) == clock.config.tick_count
+    assert clock.skipped == 0
+
+
+def test_a_follower_alone_gets_every_tick_and_a_paused_step_is_one_tick():
+    clock = make(end_s=1.0, names=('recorder',))
+    assert len(run_with_follower(clock, {'recorder': 0}, 'recorder')) == clock.config.tick_count
+    periods = {'orbit_plant': NS, 'recorder': 0}
+    clock = make(end_s=3.0, names=tuple(periods))
+    clock.publish(0.0)
+    clock.acknowledge('orbit_plant', 0, NS)
+    clock.acknowledge('recorder', 0, core.FOLLOW_NS)
+    clock.pause()
+    assert clock.step(1)[0]
+    assert clock.publish(0.0) == STEP                  # stepping: the next tick, not the next due one
+    assert clock.acknowledge('recorder', STEP, core.FOLLOW_NS) == core.COMPLETE
+    clock.resume(0.0)
+    assert clock.publish(0.0) == NS                    # running again: on to the next due tick

@@ -179,6 +179,10 @@ class LockstepParticipant:
     the ticks with t % P == 0 and the first one (tick 0); the others are received and dropped,
     and the clock does not wait for this node at them (each ack carries the next due time).
 
+    ``follow=True`` (the recorder): due at every tick that goes out, and never a reason for the
+    clock to publish a tick (its acks say ``next_due`` = ``clock_core.FOLLOW_NS``): the clock skips
+    the ticks at which only followers would be due.
+
     Ticks repeated by the clock (a resend) are not passed on; if the tick had been acknowledged
     the acknowledgement is sent again. A tick older than the last one (a restarted clock) is
     refused with an error naming both times; the node's state is never taken backwards.
@@ -189,7 +193,7 @@ class LockstepParticipant:
     """
 
     def __init__(self, node: Node, on_tick: Callable[[int], bool],
-                 name: str | None = None) -> None:
+                 name: str | None = None, follow: bool = False) -> None:
         from gnc_msgs.msg import TickAck
         from rosgraph_msgs.msg import Clock
         self.node = node
@@ -217,6 +221,7 @@ class LockstepParticipant:
             node, 'fault_crash_at_s', -1.0,
             'Fault injection: exit with code 7 at this sim time [s]; negative = off'))
         self._switch: tuple[int, int] | None = None   # (from t [ns], period [ns]): set_period
+        self.follow = follow
         self.last_tick_ns: int | None = None   # newest tick passed to on_tick
         self.pending_ns: int | None = None     # that tick, while not yet acknowledged
         self.acked_ns: int | None = None       # newest tick acknowledged
@@ -301,6 +306,8 @@ class LockstepParticipant:
 
     def next_due_ns(self, t_ns: int) -> int:
         """The next tick after ``t_ns`` this node works on [ns]; 0 = the next one (period 0)."""
+        if self.follow:
+            return clock_core.FOLLOW_NS
         due = clock_core.next_due_ns(t_ns, self.period_at(t_ns))
         if self._switch is not None and t_ns < self._switch[0] and due > self._switch[0]:
             return self._switch[0]

@@ -9,7 +9,10 @@ Lockstep with participant periods: each acknowledgement says when its participan
 waited for (``TickAck.next_due``, from its ``lockstep_period_s``); at each tick the clock waits
 only for the participants due at it (every one at tick 0), and a tick nobody is due at goes out
 at once. Which participants are waited for at which tick is a pure function of the periods
-(:func:`due_participants`).
+(:func:`due_participants`). A *follower* (``next_due`` = :data:`FOLLOW_NS`: the recorder) is due
+at every tick that goes out, and a running lockstep clock does not publish the ticks at which
+only followers would be due: it goes on to the earliest tick another participant is due at (the
+last tick always goes out), so a graph whose loops are all at 1 s pays for 1 s ticks.
 """
 
 from __future__ import annotations
@@ -40,6 +43,9 @@ FUTURE = 'future'            # for a tick not published yet (another clock in th
 UNKNOWN = 'unknown'          # not a declared participant
 IGNORED = 'ignored'          # paced and fast mode take no acknowledgements
 BAD_PERIOD = 'bad_period'    # its next_due is not a tick: its lockstep_period_s is bad (run ends)
+
+# TickAck.next_due of a follower: due at whichever tick goes out next (the latest Time there is).
+FOLLOW_NS = MAX_TIME_NS + NS_PER_S - 1
 
 # The participants' parameter that sets their period (declared by gnc_sim.lockstep).
 PERIOD_PARAMETER = 'lockstep_period_s'
@@ -284,6 +290,9 @@ class ClockCore:
         # lockstep: sim time [ns] of the next tick each participant must be waited for (from its
         # last acknowledgement's next_due; every participant is due at tick 0)
         self.next_due: dict[str, int] = {p: config.start_ns for p in config.participants}
+        self.followers: set[str] = set()   # acknowledged with next_due = FOLLOW_NS
+        self.published = 0           # ticks sent (skipped ones not counted)
+        self.skipped = 0             # lockstep ticks not sent: only followers were due at them
         self.sent_at_s: float | None = None     # wall time the waiting tick was first sent
         self.resent_at_s: float | None = None
         self.resends = 0             # repeats of a waiting tick (start-up, lost acks)
@@ -296,7 +305,7 @@ class ClockCore:
 
     @property
     def ticks_published(self) -> int:
-        return self.next_index
+        return self.published
 
     @property
     def last_ns(self) -> int | None:
@@ -324,7 +333,7 @@ class ClockCore:
         """Ticks per wall second since tick 1 went out (start-up excluded); None if < 2 ticks."""
         if self.second_sent_s is None or now_s <= self.second_sent_s:
             return None
-        return (self.next_index - 1) / (now_s - self.second_sent_s)
+        return (self.published - 1) / (now_s - self.second_sent_s)
 
     # -- publishing -------------------------------------------------------------------------
 
@@ -348,13 +357,16 @@ class ClockCore:
 
     def publish(self, now_s: float) -> int:
         """Hand out the next tick (call only when ``can_publish``); returns its time [ns]."""
+        if self.config.lockstep and not self.paused:
+            self._skip_follower_only_ticks()
         t_ns = self.config.time_ns(self.next_index)
         self.next_index += 1
+        self.published += 1
         if self.paused:
             self.step_budget -= 1
-        if self.next_index == 1:
+        if self.published == 1:
             self.first_sent_s = now_s
-        elif self.next_index == 2:
+        elif self.published == 2:
             self.second_sent_s = now_s
         if self.config.lockstep:
             self.waiting = self.due_at(t_ns)
@@ -362,6 +374,18 @@ class ClockCore:
         if not self.waiting and self.all_published:
             self.finished = True     # (lockstep: nobody is due at the last tick)
         return t_ns
+
+    def _skip_follower_only_ticks(self) -> None:
+        """Move ``next_index`` to the earliest tick a participant other than the followers is
+        due at (never past the last tick; no move while stepping, where a step is one tick)."""
+        leaders = [due for p, due in self.next_due.items() if p not in self.followers]
+        if not leaders or self.next_index == 0:
+            return
+        cfg = self.config
+        earliest = -(-(min(leaders) - cfg.start_ns) // cfg.step_ns)     # ceil: the tick index
+        target = min(max(self.next_index, earliest), cfg.last_index)
+        self.skipped += target - self.next_index
+        self.next_index = target
 
     def due_at(self, t_ns: int) -> set[str]:
         """Lockstep: the participants that must acknowledge the tick at ``t_ns``."""
@@ -405,6 +429,11 @@ class ClockCore:
     def _set_next_due(self, participant: str, t_ns: int, next_due_ns: int) -> str | None:
         """Note when ``participant`` is next due; the error text if that is not a tick."""
         step, start = self.config.step_ns, self.config.start_ns
+        if next_due_ns == FOLLOW_NS:
+            self.followers.add(participant)
+            self.next_due[participant] = t_ns + step
+            return None
+        self.followers.discard(participant)
         if next_due_ns <= t_ns:
             self.next_due[participant] = t_ns + step
             return None

@@ -43,6 +43,8 @@ def state_name(state: int) -> str:
 def current_state(core: ClockCore) -> tuple[int, str]:
     """GetSimulationState: (state, a line saying where the clock is)."""
     where = f'{core.ticks_published} of {core.config.tick_count} ticks, t={format_time(core.stamp_ns)} s'
+    if core.skipped:
+        where += f' ({core.skipped} ticks skipped: only the recorder was due at them)'
     if core.ended:
         why = core.error or 'the run finished'
         return STATE_QUITTING, f'{why} ({where}); the clock exits'

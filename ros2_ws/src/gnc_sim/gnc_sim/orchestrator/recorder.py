@@ -121,7 +121,7 @@ class Recorder:
         on_tick = self._on_tick if self.live is None else self._on_tick_live
         if lockstep:
             from gnc_sim.lockstep import LockstepParticipant
-            return LockstepParticipant(self.node, on_tick)
+            return LockstepParticipant(self.node, on_tick, follow=True)   # no reason for a tick of its own
         from rclpy.qos import QoSProfile, ReliabilityPolicy
         from rosgraph_msgs.msg import Clock
         qos = QoSProfile(depth=RECORD_DEPTH, reliability=ReliabilityPolicy.RELIABLE)
