@@ -20,9 +20,11 @@ BURN_S = 30.0                  # the paper's burn time
 DV = np.array([40.0, -75.0, 30.0])   # |dv| = 90.2 m/s, ECI
 
 
-def plant(truth_model='cowell', fraction=0.0, seed=0, **config):
-    spacecraft = (core.SpacecraftConfig('servicer', tuple(SERVICER), fraction),
-                  core.SpacecraftConfig('target', tuple(TARGET), fraction))
+def plant(truth_model='cowell', fraction=0.0, seed=0, propulsion=None, **config):
+    """Servicer and target of the paper's example; ``propulsion``: SpacecraftConfig fields of both."""
+    propulsion = propulsion or {}
+    spacecraft = (core.SpacecraftConfig('servicer', tuple(SERVICER), fraction, **propulsion),
+                  core.SpacecraftConfig('target', tuple(TARGET), fraction, **propulsion))
     return core.OrbitPlant(core.PlantConfig(spacecraft, truth_model, seed=seed, **config), 0)
 
 
@@ -137,9 +139,10 @@ def test_the_paper_truth_model_starts_on_the_given_state_and_tracks_cowell_withi
 ])
 def test_bad_commands_are_rejected_with_no_thrust(kwargs, words):
     limit = kwargs.get('limit', ('none', 1.0))
-    config = {'thrust_limit': limit[0]}
-    config['max_acceleration_mps2' if limit[0] != 'thrust' else 'max_thrust_n'] = limit[1]
-    p = plant(**config)
+    if limit[0] == 'thrust':
+        p = plant(thrust_limit='thrust', propulsion={'thrust_n': limit[1]})
+    else:
+        p = plant(thrust_limit=limit[0], max_acceleration_mps2=limit[1])
     p.step_to(100 * NS)
     with pytest.raises(core.CommandRejected, match=words):
         p.schedule(kwargs.get('spacecraft', 'servicer'), round(kwargs.get('start_s', 200.0) * NS),
@@ -169,7 +172,7 @@ def test_a_command_at_the_current_time_is_in_time():
 
 
 def test_mass_follows_the_rocket_equation_and_the_thrust_limit_uses_it():
-    p = plant(model_mass=True, thrust_limit='thrust', max_thrust_n=1100.0)
+    p = plant(model_mass=True, thrust_limit='thrust', propulsion={'thrust_n': 1100.0})
     m0 = p.masses[0]
     p.schedule('servicer', 100 * NS, 30.0, [90.0, 0.0, 0.0])       # 3 m/s^2 * 354 kg = 1062 N
     p.step_to(115 * NS)

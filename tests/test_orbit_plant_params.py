@@ -20,7 +20,11 @@ BAD_PARAMETERS = [   # (-p arguments, the parameter the error must name)
     (['truth_model:=kepler'], 'truth_model'),
     (['integration_step_s:=0.0'], 'integration_step_s'),
     (['thrust_limit:=lots'], 'thrust_limit'),
-    (['max_thrust_n:=-5.0'], 'max_thrust_n'),
+    (['servicer.thrust_n:=-5.0'], 'servicer.thrust_n'),
+    (['target.propellant_kg:=-1.0'], 'target.propellant_kg'),
+    (['servicer.propellant_kg:=354.0'], 'servicer.propellant_kg'),          # no dry mass left
+    (['delta_v_limit:=lots'], 'delta_v_limit'),
+    (['impact_altitude_m:=-1.0'], 'impact_altitude_m'),
     (['servicer.mass_kg:=0.0'], 'servicer.mass_kg'),
     (['servicer.isp_s:=-300.0'], 'servicer.isp_s'),
     (['spacecraft:=[servicer,servicer]'], 'spacecraft'),
@@ -67,8 +71,8 @@ def test_bad_parameters_are_refused_naming_the_parameter(context, params, parame
     assert error.value.parameter == parameter and f"parameter '{parameter}'" in str(error.value)
 
 
-@pytest.mark.parametrize('params, parameter', [BAD_PARAMETERS[i] for i in (0, 7, 12)],
-                         ids=[BAD_PARAMETERS[i][1] for i in (0, 7, 12)])
+@pytest.mark.parametrize('params, parameter', [BAD_PARAMETERS[i] for i in (0, 11, 16)],
+                         ids=[BAD_PARAMETERS[i][1] for i in (0, 11, 16)])
 def test_the_executable_exits_2_naming_the_parameter(ros_env, params, parameter):
     args = [executable('orbit_plant', 'orbit_plant'), '--ros-args'] + [a for p in params for a in ('-p', p)]
     result = subprocess.run(args, env=ros_env, capture_output=True, text=True, timeout=60)

@@ -35,6 +35,26 @@ def test_a_node_that_exits_early_is_the_culprit():
     assert supervise.exit_code(outcome) == 1
 
 
+def test_a_node_exit_reason_line_is_appended_to_the_failure_reason():
+    """A node that logs ``lockstep.exit_reason_line(code, why)`` before exiting has ``why`` in the
+    run's reason; other codes' lines and other nodes' outcomes are left alone."""
+    from gnc_sim.lockstep import exit_reason_line
+    line = exit_reason_line(5, 'servicer hit the Earth at sim time 361.000 s: altitude 99.2 km')
+    log = ['[INFO] [1.0] [orbit_plant]: truth model cowell',
+           '[ERROR] [2.0] [orbit_plant]: ' + exit_reason_line(5, 'an older reason'),
+           f'[ERROR] [3.0] [orbit_plant]: {line}',
+           '[ERROR] [4.0] [orbit_plant]: ' + exit_reason_line(4, 'another code')]
+    assert supervise.exit_reason(log, 5) == 'servicer hit the Earth at sim time 361.000 s: altitude 99.2 km'
+    assert supervise.exit_reason(log, 7) is None
+    outcome = verdict(Observation(now=0.0, clock='sim_clock', sim_time_s=361.0, exits=[('orbit_plant', 'code 5')]))
+    explained = supervise.with_exit_reason(outcome, log, 5)
+    assert explained.reason == ("node 'orbit_plant' exited with code 5 at sim time 361.000 s: servicer hit the "
+                                'Earth at sim time 361.000 s: altitude 99.2 km')
+    assert (explained.culprit, explained.kind, explained.log_node) == ('orbit_plant', supervise.NODE_EXIT, 'orbit_plant')
+    assert supervise.with_exit_reason(outcome, log, 7) == outcome
+    assert supervise.with_exit_reason(supervise.Outcome.success(), log, 5).ok
+
+
 def test_the_clock_naming_a_participant_makes_it_the_culprit():
     status = {'error': "participant 'controller' did not acknowledge tick t=3.2 s within 2.0 s",
               'waiting_for': ['controller']}

@@ -150,6 +150,15 @@ def time_msg(t_ns: int, msg=None):
     return msg
 
 
+EXIT_REASON = 'exiting with code {code}: '   # a node's one line saying why it exits (the orchestrator quotes it)
+
+
+def exit_reason_line(code: int, reason: str) -> str:
+    """The one log line a node writes before ``request_exit(node, code)`` after a fault: the
+    orchestrator appends the text after ``exiting with code N: `` to the run's failure reason."""
+    return EXIT_REASON.format(code=int(code)) + ' '.join(str(reason).split())
+
+
 def request_exit(node: Node, code: int) -> None:
     """End ``node``'s process with ``code`` after the current callback returns.
 

@@ -1,4 +1,10 @@
-"""Reading a run's recorded rows in a figures function (no rclpy): stamps, vectors, orbit states, plots.
+"""Reading a run's recorded rows in a figures function (no rclpy): stamps, vectors, orbit states, plots,
+and the rule every figures function keeps: it never dies on a bad trajectory.
+
+A figures function that meets data it cannot use (an empty or one-row record, an escaping or
+impacting trajectory, NaN) reports it instead of raising: the figure is null and
+``figures['missing'][what]`` says why (``missing``, ``attempt``); ``guarded`` turns a figures body
+into a ``compute(run_dir, records)`` that keeps what was computed before anything raised.
 
 A row is a recorded message as ``msgconv.flatten`` gives it (or as read back from its CSV, where every
 value is a string): nested fields joined with ``.``, stamps as integer ``sec`` and ``nanosec``.
@@ -6,7 +12,11 @@ value is a string): nested fields joined with ``.``, stamps as integer ``sec`` a
 
 from __future__ import annotations
 
-from typing import Any, Mapping
+import functools
+import sys
+import traceback
+from pathlib import Path
+from typing import Any, Callable, Mapping
 
 import numpy as np
 
@@ -36,3 +46,42 @@ def pyplot():
     matplotlib.use('Agg')
     import matplotlib.pyplot as plt
     return plt
+
+
+def missing(figures: dict, what: str, why: str, names=()) -> None:
+    """Record that ``what`` could not be computed and why (``figures['missing'][what]``); each of
+    ``names`` not yet set becomes None."""
+    figures.setdefault('missing', {})[what] = why
+    for name in names:
+        figures.setdefault(name, None)
+
+
+def _why(exc: BaseException) -> str:
+    return f'{type(exc).__name__}: {exc}'
+
+
+def attempt(figures: dict, what: str, function: Callable, *args, names=(), **kwargs):
+    """``function(*args, **kwargs)``, or None with ``missing(figures, what, <the error>, names)`` if it
+    raises (the traceback goes to stderr, the run's log)."""
+    try:
+        return function(*args, **kwargs)
+    except Exception as exc:  # noqa: BLE001 - reported in the figures, not raised
+        traceback.print_exc(file=sys.stderr)
+        missing(figures, what, f'could not be computed: {_why(exc)}', names)
+        return None
+
+
+def guarded(body: Callable[[Path, Mapping[str, list], dict], Any]) -> Callable[[Any, Mapping[str, list]], dict]:
+    """``compute(run_dir, records)`` from ``body(run_dir, records, figures)``, which fills ``figures``:
+    if the body raises, the figures computed so far are returned with ``missing['figures']`` naming
+    the error (and the traceback on stderr), never the exception."""
+    @functools.wraps(body)
+    def compute(run_dir, records: Mapping[str, list]) -> dict:
+        figures: dict = {}
+        try:
+            body(Path(run_dir), records or {}, figures)
+        except Exception as exc:  # noqa: BLE001 - reported in the figures, not raised
+            traceback.print_exc(file=sys.stderr)
+            missing(figures, 'figures', f'stopped before the end: {_why(exc)}')
+        return figures
+    return compute

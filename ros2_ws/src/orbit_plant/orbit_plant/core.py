@@ -36,8 +36,30 @@ the integration-error level: below a millimetre over an orbit at 5 s steps).
 Commands (``schedule``): rejected with ``CommandRejected`` (the node logs it; no thrust) when the
 spacecraft is unknown, a value is NaN/Inf, the duration is not > 0, the burn starts before the
 plant's current time (it was already integrated past: a command must arrive before the tick
-that integrates over its start), the acceleration is above the thrust limit, or the burn overlaps
-one already scheduled for that spacecraft.
+that integrates over its start), the delta-v is above the spacecraft's per-burn limit, the
+acceleration is above the thrust limit, or the burn overlaps one already scheduled for that
+spacecraft.
+
+Spacecraft configuration (``SpacecraftConfig``: ``thrust_n``, ``mass_kg`` (wet, at the start),
+``isp_s``, ``propellant_kg``; defaults: the NMPC paper's servicer, T = 10 kN, Isp = 300 s and the
+354 kg its (24) implies, with 220 kg of propellant) gives the two physical limits, on by default:
+
+- per-burn delta-v (``delta_v_limit = 'propellant'``): the rocket equation over the propellant
+  left, dv_max = Isp g0 ln(m / m_dry) with m = m_dry + the propellant left when the burn starts.
+  The propellant is accounted whether or not ``model_mass`` is on: every burn flown or already
+  scheduled uses Isp g0 ln of its mass ratio, so dv_max = Isp g0 ln(m0 / m_dry) - (sum of |dv|
+  flown and scheduled). The defaults give 2,858 m/s in all (the paper's own flight: 2.56 km/s);
+- thrust (``thrust_limit = 'thrust'``): the burn is flown at constant acceleration |dv| / duration,
+  so its thrust is largest at its start: m(start) |dv| / duration <= thrust_n (m(start) is the
+  mass at the start with ``model_mass``, else the initial mass: the heaviest, so the strictest).
+  The defaults allow 28.2 m/s^2 (847 m/s in a 30 s burn). ``'acceleration'`` checks
+  ``max_acceleration_mps2`` instead; ``'none'`` checks nothing.
+
+End conditions (``end_condition``): after each step, a spacecraft below ``impact_altitude_m``
+(|r| - the equatorial radius; default 100 km, the Karman line: there is no drag in the truth, so
+below it the truth model is no longer valid, and guidance's designs keep perigees >= 150 km) or on
+an escape (specific orbital energy v^2/2 - mu/|r| >= 0) ends the simulation: the node stops
+stepping and exits (``orbit_plant.node.EXIT_END_CONDITION``).
 
 Mass (optional, ``model_mass``): during a burn of acceleration |a| the mass follows
 m' = -m |a| / (Isp g0), so m = m0 exp(-|a| t / (Isp g0)) and a burn of delta-v |dv| ends with
@@ -62,6 +84,8 @@ G0 = 9.80665                      # standard gravity [m/s^2] of the rocket equat
 EQUATORIAL_RADIUS_M = 6378.137e3  # the surface the perigee must clear (whatever the constant set)
 TRUTH_MODELS = ('cowell', 'paper')
 THRUST_LIMITS = ('none', 'acceleration', 'thrust')
+DELTA_V_LIMITS = ('none', 'propellant')
+IMPACT_ALTITUDE_M = 100e3         # default floor [m] above the equatorial radius (the Karman line)
 PAPER_MAP = 'appendix_a'
 
 
@@ -71,13 +95,51 @@ class CommandRejected(ValueError):
 
 @dataclasses.dataclass(frozen=True)
 class SpacecraftConfig:
-    """One spacecraft: name, initial Cartesian ECI state (6,) [m, m/s], disturbance, mass."""
+    """One spacecraft: name, initial Cartesian ECI state (6,) [m, m/s], disturbance, and its
+    propulsion: thrust [N], initial (wet) mass [kg], specific impulse [s], propellant [kg] (of the
+    mass). Defaults: the NMPC paper's servicer (T = 10 kN, Isp = 300 s, and the 354 kg that (24)
+    implies with a 1 km/s burn in 30 s); 220 kg of propellant (not in the paper: a budget of
+    2,858 m/s that covers the paper's own flight, 2.56 km/s, with 10 % to spare)."""
 
     name: str
     rv0: tuple
     disturbance_fraction_of_j2: float = 0.0
     mass_kg: float = 354.0
     isp_s: float = 300.0
+    thrust_n: float = 10000.0
+    propellant_kg: float = 220.0
+
+    def __post_init__(self):
+        for field, value in (('mass_kg', self.mass_kg), ('isp_s', self.isp_s), ('thrust_n', self.thrust_n)):
+            if not (math.isfinite(value) and value > 0):
+                raise ValueError(f'{self.name}.{field} must be finite and > 0, got {value!r}')
+        if not (math.isfinite(self.propellant_kg) and 0 <= self.propellant_kg < self.mass_kg):
+            raise ValueError(f'{self.name}.propellant_kg must be >= 0 and below {self.name}.mass_kg '
+                             f'({self.mass_kg!r} kg: the dry mass must be > 0), got {self.propellant_kg!r}')
+
+    @property
+    def exhaust_velocity_mps(self) -> float:
+        """Isp g0 [m/s]."""
+        return self.isp_s * G0
+
+    @property
+    def dry_mass_kg(self) -> float:
+        return self.mass_kg - self.propellant_kg
+
+    @property
+    def delta_v_capacity_mps(self) -> float:
+        """The whole propellant's delta-v, Isp g0 ln(m0 / m_dry) [m/s] (the rocket equation)."""
+        return self.exhaust_velocity_mps * math.log(self.mass_kg / self.dry_mass_kg)
+
+    @property
+    def max_acceleration_mps2(self) -> float:
+        """Thrust over the initial mass [m/s^2]: the strictest acceleration limit."""
+        return self.thrust_n / self.mass_kg
+
+    def describe(self) -> str:
+        return (f'{self.name}: thrust {self.thrust_n:g} N, mass {self.mass_kg:g} kg of which propellant '
+                f'{self.propellant_kg:g} kg, Isp {self.isp_s:g} s (delta-v capacity '
+                f'{self.delta_v_capacity_mps:.6g} m/s, acceleration up to {self.max_acceleration_mps2:.6g} m/s^2)')
 
 
 @dataclasses.dataclass(frozen=True)
@@ -88,16 +150,21 @@ class PlantConfig:
     integration_step_s: float = 5.0
     disturbance_interval_s: float = 10.0
     seed: int = 0
-    thrust_limit: str = 'none'
+    thrust_limit: str = 'thrust'
     max_acceleration_mps2: float = 40.0
-    max_thrust_n: float = 10000.0
     model_mass: bool = False
+    delta_v_limit: str = 'propellant'
+    impact_altitude_m: float = IMPACT_ALTITUDE_M
 
     def __post_init__(self):
         if self.truth_model not in TRUTH_MODELS:
             raise ValueError(f'truth_model must be one of {TRUTH_MODELS}, got {self.truth_model!r}')
         if self.thrust_limit not in THRUST_LIMITS:
             raise ValueError(f'thrust_limit must be one of {THRUST_LIMITS}, got {self.thrust_limit!r}')
+        if self.delta_v_limit not in DELTA_V_LIMITS:
+            raise ValueError(f'delta_v_limit must be one of {DELTA_V_LIMITS}, got {self.delta_v_limit!r}')
+        if not (math.isfinite(self.impact_altitude_m) and self.impact_altitude_m >= 0):
+            raise ValueError(f'impact_altitude_m must be finite and >= 0, got {self.impact_altitude_m!r}')
         names = [s.name for s in self.spacecraft]
         if not names or len(set(names)) != len(names):
             raise ValueError(f'spacecraft names must be non-empty and unique, got {names!r}')
@@ -129,6 +196,48 @@ class Burn:
         commanded delta_v up to the ns rounding of the duration, and what the plant reports on
         ``/<name>/applied_burn``."""
         return tuple(a * self.duration_s for a in self.acceleration)
+
+
+@dataclasses.dataclass(frozen=True)
+class EndCondition:
+    """Why the simulation cannot go on: ``kind`` 'impact' or 'escape' of ``spacecraft`` at ``t_ns``."""
+
+    kind: str
+    spacecraft: str
+    t_ns: int
+    altitude_m: float            # |r| - equatorial radius [m]
+    energy_jpkg: float           # specific orbital energy v^2/2 - mu/|r| [J/kg]
+    floor_m: float               # the impact floor it was checked against [m]
+
+    def describe(self) -> str:
+        when = f'at sim time {self.t_ns / NS_PER_S:.3f} s'
+        if self.kind == 'impact':
+            return (f'{self.spacecraft} hit the Earth {when}: altitude {self.altitude_m / 1e3:.3f} km is below '
+                    f'the floor impact_altitude_m = {self.floor_m / 1e3:.3f} km (specific energy '
+                    f'{self.energy_jpkg:.6g} J/kg)')
+        return (f'{self.spacecraft} escaped {when}: specific orbital energy {self.energy_jpkg:.6g} J/kg >= 0 '
+                f'(altitude {self.altitude_m / 1e3:.6g} km)')
+
+
+def end_condition(names, rv, t_ns: int, constants: EarthConstants = STANDARD,
+                  floor_m: float = IMPACT_ALTITUDE_M) -> EndCondition | None:
+    """The first spacecraft (in order) below the floor or on an escape, or None.
+
+    rv: (n, 6) Cartesian ECI states [m, m/s]; a non-finite state counts as an escape (it has left
+    every orbit the truth can represent)."""
+    rv = np.asarray(rv, dtype=float).reshape(-1, 6)
+    for name, state in zip(names, rv):
+        r = float(np.linalg.norm(state[:3]))
+        v = float(np.linalg.norm(state[3:]))
+        if not (math.isfinite(r) and math.isfinite(v)) or r == 0.0:
+            return EndCondition('escape', name, int(t_ns), math.nan, math.nan, floor_m)
+        altitude = r - EQUATORIAL_RADIUS_M
+        energy = 0.5 * v * v - constants.mu / r
+        if altitude < floor_m:
+            return EndCondition('impact', name, int(t_ns), altitude, energy, floor_m)
+        if energy >= 0.0:
+            return EndCondition('escape', name, int(t_ns), altitude, energy, floor_m)
+    return None
 
 
 def orbit_problems(rv, constants: EarthConstants = STANDARD, surface_m: float = EQUATORIAL_RADIUS_M) -> list[str]:
@@ -258,6 +367,17 @@ class OrbitPlant:
             raise CommandRejected(f'burn_duration_s {duration_s!r} is shorter than 1 ns')
         acceleration = dv / duration_s
         accel_norm = float(np.linalg.norm(acceleration))
+        sc = self.config.spacecraft[self.index[spacecraft]]
+        if self.config.delta_v_limit == 'propellant':
+            dv_norm = float(np.linalg.norm(dv))
+            dv_max = self.delta_v_left(spacecraft)
+            if dv_norm > dv_max:
+                left = self.propellant_left(spacecraft)
+                raise CommandRejected(
+                    f"delta-v {dv_norm:.6g} m/s exceeds the {spacecraft}'s per-burn limit {dv_max:.6g} m/s "
+                    f'(the rocket equation over the propellant left, {left:.6g} of {sc.propellant_kg:g} kg: '
+                    f'{spacecraft}.mass_kg {sc.mass_kg:g}, {spacecraft}.propellant_kg {sc.propellant_kg:g}, '
+                    f'{spacecraft}.isp_s {sc.isp_s:g})')
         limit = self.config.thrust_limit
         if limit == 'acceleration' and accel_norm > self.config.max_acceleration_mps2:
             raise CommandRejected(
@@ -266,10 +386,12 @@ class OrbitPlant:
         if limit == 'thrust':
             mass = self.mass_at(spacecraft, burn_start_ns)
             thrust = mass * accel_norm
-            if thrust > self.config.max_thrust_n:
+            if thrust > sc.thrust_n:
                 raise CommandRejected(
-                    f'thrust m |delta_v|/burn_duration_s = {thrust:.6g} N (mass {mass:.6g} kg) is above the limit '
-                    f'max_thrust_n = {self.config.max_thrust_n:.6g} N')
+                    f"thrust {thrust:.6g} N (acceleration |delta_v|/burn_duration_s {accel_norm:.6g} m/s^2 x mass "
+                    f"{mass:.6g} kg) is above the limit: the {spacecraft}'s thrust {spacecraft}.thrust_n = "
+                    f'{sc.thrust_n:g} N (at most {sc.thrust_n / mass:.6g} m/s^2, {sc.thrust_n / mass * duration_s:.6g} m/s '
+                    f'in {duration_s:g} s)')
         end_ns = burn_start_ns + duration_ns
         for other in self.burns:
             if other.spacecraft == spacecraft and burn_start_ns < other.end_ns and other.start_ns < end_ns:
@@ -285,6 +407,32 @@ class OrbitPlant:
         self.burns.append(burn)
         self.burns.sort(key=lambda b: b.start_ns)
         return burn
+
+    def committed_delta_v(self, spacecraft: str) -> float:
+        """|delta-v| flown so far plus that still to fly of the burns scheduled [m/s]."""
+        j = self.index[spacecraft]
+        todo = 0.0
+        for burn in self.burns:
+            if burn.spacecraft == spacecraft and burn.end_ns > self.t_ns:
+                left_ns = burn.end_ns - max(self.t_ns, burn.start_ns)
+                todo += math.sqrt(sum(c * c for c in burn.acceleration)) * left_ns / NS_PER_S
+        return float(self.flown_delta_v[j]) + todo
+
+    def delta_v_left(self, spacecraft: str) -> float:
+        """The per-burn delta-v limit [m/s]: the rocket equation over the propellant left once the
+        burns scheduled are flown, Isp g0 ln(m0 / m_dry) - committed delta-v (>= 0)."""
+        sc = self.config.spacecraft[self.index[spacecraft]]
+        return max(0.0, sc.delta_v_capacity_mps - self.committed_delta_v(spacecraft))
+
+    def propellant_left(self, spacecraft: str) -> float:
+        """Propellant left once the burns scheduled are flown [kg] (the rocket equation)."""
+        sc = self.config.spacecraft[self.index[spacecraft]]
+        mass = sc.mass_kg * math.exp(-self.committed_delta_v(spacecraft) / sc.exhaust_velocity_mps)
+        return max(0.0, mass - sc.dry_mass_kg)
+
+    def end_condition(self) -> EndCondition | None:
+        """An impact (below ``impact_altitude_m``) or escape of any spacecraft at ``t_ns``, or None."""
+        return end_condition(self.names, self._rv, self.t_ns, self.constants, self.config.impact_altitude_m)
 
     def mass_at(self, spacecraft: str, t_ns: int) -> float:
         """Predicted mass [kg] at t_ns after the burns scheduled before it (constant without ``model_mass``)."""

@@ -5,8 +5,13 @@ independent DOP853 (scipy, rtol 1e-12) Cowell propagation of the first published
 published stamp, with the constant set the plant ran with (``params/orbit_plant.yaml``). Valid for
 a coast (no burns, no disturbance); with the 'paper' truth model the difference is the paper
 plant's modelling error against Cowell. Returns per spacecraft ``max_position_error_m``,
-``max_velocity_error_mps``, ``final_position_error_m``, ``states``, ``duration_s``, and writes
+``max_velocity_error_mps``, ``final_position_error_m``, ``states``, ``duration_s``,
+``min_altitude_m`` (|r| - the equatorial radius) and ``final_specific_energy_jpkg``, and writes
 ``orbit_coast_errors.png`` (error vs time) and ``orbit_coast_orbits.png`` (the orbits in ECI x-y).
+``burns_flown``: the number of burns on ``/<name>/applied_burn`` when recorded (then the comparison
+is not a coast's). What cannot be computed (a spacecraft's comparison, the plots) is null with
+``missing`` saying why (``gnc_sim.recorded.guarded``): the figures of an impacting, escaping, short
+or empty run are written too.
 """
 
 from __future__ import annotations
@@ -18,6 +23,7 @@ import numpy as np
 
 from gnc_core.orbit.constants import constants_by_name
 from gnc_sim.orchestrator.rundir import node_parameters
+from gnc_sim.recorded import attempt, guarded
 
 from orbit_plant import core
 
@@ -36,29 +42,46 @@ def states_from_rows(rows) -> tuple[np.ndarray, np.ndarray]:
     return times, states
 
 
-def compute(run_dir, records: Mapping[str, list]) -> dict[str, Any]:
-    run_dir = Path(run_dir)
+def _compute(run_dir: Path, records: Mapping[str, list], figures: dict) -> None:
     params = node_parameters(run_dir, 'orbit_plant')
     constants = constants_by_name(str(params.get('constants', 'standard')))
-    figures: dict[str, Any] = {'truth_model': str(params.get('truth_model', 'cowell')),
-                               'constants': constants.name, 'reference': 'DOP853 rtol 1e-12 (scipy)'}
+    figures.update({'truth_model': str(params.get('truth_model', 'cowell')),
+                    'constants': constants.name, 'reference': 'DOP853 rtol 1e-12 (scipy)'})
     series = {}
     for topic, rows in sorted(records.items()):
         if not topic.endswith(SUFFIX) or not rows:
             continue
         name = topic[1:-len(SUFFIX)]
-        times, states = states_from_rows(rows)
-        reference = core.coast_reference(states[0], times, constants)
-        dr = np.linalg.norm(states[:, :3] - reference[:, :3], axis=-1)
-        dv = np.linalg.norm(states[:, 3:] - reference[:, 3:], axis=-1)
-        figures[name] = {'states': int(len(times)), 'duration_s': float(times[-1] - times[0]),
-                         'max_position_error_m': float(dr.max()), 'final_position_error_m': float(dr[-1]),
-                         'max_velocity_error_mps': float(dv.max())}
-        series[name] = (times, states, dr)
+        result = attempt(figures, name, _compare, rows, constants, names=(name,))
+        if result is None:
+            continue
+        figures[name], series[name] = result
+        applied = records.get(f'/{name}/applied_burn')
+        if applied is not None:
+            figures[name]['burns_flown'] = len(applied)
     if series:
-        _plot(run_dir, series, figures['truth_model'])
-        figures['plots'] = ['orbit_coast_errors.png', 'orbit_coast_orbits.png']
-    return figures
+        attempt(figures, 'plots', _plot, run_dir, series, figures['truth_model'], names=('plots',))
+        if 'plots' not in figures.get('missing', {}):
+            figures['plots'] = ['orbit_coast_errors.png', 'orbit_coast_orbits.png']
+
+
+def _compare(rows, constants):
+    """Figures of one spacecraft's published states against DOP853 from its first state, and the series."""
+    times, states = states_from_rows(rows)
+    r = np.linalg.norm(states[:, :3], axis=-1)
+    energy = 0.5 * np.einsum('ij,ij->i', states[:, 3:], states[:, 3:]) - constants.mu / r
+    reference = core.coast_reference(states[0], times, constants) if len(times) > 1 else states[:1]
+    dr = np.linalg.norm(states[:, :3] - reference[:, :3], axis=-1)
+    dv = np.linalg.norm(states[:, 3:] - reference[:, 3:], axis=-1)
+    figures = {'states': int(len(times)), 'duration_s': float(times[-1] - times[0]),
+               'max_position_error_m': float(dr.max()), 'final_position_error_m': float(dr[-1]),
+               'max_velocity_error_mps': float(dv.max()),
+               'min_altitude_m': float(r.min() - core.EQUATORIAL_RADIUS_M),
+               'final_specific_energy_jpkg': float(energy[-1])}
+    return figures, (times, states, dr)
+
+
+compute = guarded(_compute)
 
 
 def _plot(run_dir: Path, series, truth_model: str) -> None:

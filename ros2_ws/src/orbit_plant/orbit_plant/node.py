@@ -52,6 +52,7 @@ COMMAND_TOPIC = '/{}/impulse_command'
 APPLIED_TOPIC = '/{}/applied_burn'
 FRAME = 'eci'
 INITIAL_STATE_KINDS = ('paper_example', 'cartesian', 'elements')
+EXIT_END_CONDITION = 5       # a spacecraft hit the Earth (below impact_altitude_m) or escaped: the run cannot go on
 
 
 def _required_number(node, name, description, **bounds):
@@ -130,14 +131,19 @@ def plant_config(node: Node) -> core.PlantConfig:
     seed = lockstep.integer('seed', lockstep.declare(
         node, 'seed', 0, 'Seed of the disturbance streams (one named stream per spacecraft)'))
     limit = lockstep.string('thrust_limit', lockstep.declare(
-        node, 'thrust_limit', 'none', "Thrust limit: 'none', 'acceleration' (max_acceleration_mps2) or "
-        "'thrust' (max_thrust_n with the spacecraft's mass); a command above it is rejected"), core.THRUST_LIMITS)
+        node, 'thrust_limit', 'thrust', "Thrust limit: 'thrust' (default: <name>.thrust_n with the spacecraft's "
+        "mass), 'acceleration' (max_acceleration_mps2) or 'none'; a command above it is rejected"), core.THRUST_LIMITS)
     max_acc = lockstep.number('max_acceleration_mps2', lockstep.declare(
         node, 'max_acceleration_mps2', 40.0, "Largest commanded acceleration |delta_v|/burn_duration_s "
         "[m/s^2] (thrust_limit 'acceleration')"), strictly_above=0.0)
-    max_thrust = lockstep.number('max_thrust_n', lockstep.declare(
-        node, 'max_thrust_n', 10000.0, "Largest thrust mass * acceleration [N] (thrust_limit 'thrust'; the "
-        "paper's T = 10 kN)"), strictly_above=0.0)
+    dv_limit = lockstep.string('delta_v_limit', lockstep.declare(
+        node, 'delta_v_limit', 'propellant', "Per-burn delta-v limit: 'propellant' (default: the rocket equation "
+        "over the propellant left, <name>.isp_s ln(m / m_dry) g0) or 'none'; a command above it is rejected"),
+        core.DELTA_V_LIMITS)
+    floor = lockstep.number('impact_altitude_m', lockstep.declare(
+        node, 'impact_altitude_m', core.IMPACT_ALTITUDE_M, 'A spacecraft below this altitude above the equatorial '
+        'radius [m] has hit the Earth: the run ends (default 100 km, the Karman line; the truth has no drag)'),
+        minimum=0.0)
     model_mass = lockstep.boolean('model_mass', lockstep.declare(
         node, 'model_mass', False, 'Track each spacecraft mass with the rocket equation (mass_kg, isp_s); '
         'published as mass_kg (0 when false)'))
@@ -148,14 +154,25 @@ def plant_config(node: Node) -> core.PlantConfig:
             node, f'{n}.disturbance_fraction_of_j2', 0.0,
             f'Bound of the random disturbance acceleration of {n} as a fraction of its local J2 acceleration '
             '(the paper: about 0.1; 0 = off)'), minimum=0.0)
+        defaults = core.SpacecraftConfig(n, tuple(float(c) for c in rv))
         mass = lockstep.number(f'{n}.mass_kg', lockstep.declare(
-            node, f'{n}.mass_kg', 354.0, f'Initial mass of {n} [kg] (the example implies 354 kg)'),
-            strictly_above=0.0)
+            node, f'{n}.mass_kg', defaults.mass_kg, f'Initial (wet) mass of {n} [kg] (the NMPC paper\'s (24) implies '
+            '354 kg)'), strictly_above=0.0)
         isp = lockstep.number(f'{n}.isp_s', lockstep.declare(
-            node, f'{n}.isp_s', 300.0, f'Specific impulse of {n} [s]'), strictly_above=0.0)
-        spacecraft.append(core.SpacecraftConfig(n, tuple(float(c) for c in rv), fraction, mass, isp))
+            node, f'{n}.isp_s', defaults.isp_s, f'Specific impulse of {n} [s] (the paper: 300 s)'), strictly_above=0.0)
+        thrust = lockstep.number(f'{n}.thrust_n', lockstep.declare(
+            node, f'{n}.thrust_n', defaults.thrust_n, f'Thrust of {n} [N] (the paper: 10 kN); thrust_limit '
+            "'thrust' refuses a burn that needs more"), strictly_above=0.0)
+        propellant = lockstep.number(f'{n}.propellant_kg', lockstep.declare(
+            node, f'{n}.propellant_kg', defaults.propellant_kg, f'Propellant of {n} at the start [kg], part of '
+            f'{n}.mass_kg: the delta-v budget Isp g0 ln(m0 / (m0 - propellant)) (220 kg: 2,858 m/s)'), minimum=0.0)
+        if propellant >= mass:
+            raise ParameterError(f'{n}.propellant_kg', f'must be below {n}.mass_kg = {mass!r} kg (the dry mass '
+                                 f'must be > 0), got {propellant!r}')
+        spacecraft.append(core.SpacecraftConfig(n, tuple(float(c) for c in rv), fraction, mass, isp, thrust,
+                                                propellant))
     config = core.PlantConfig(tuple(spacecraft), truth_model, constants, step, interval, seed, limit,
-                              max_acc, max_thrust, model_mass)
+                              max_acc, model_mass, dv_limit, floor)
     if truth_model == 'paper':
         try:
             core.OrbitPlant(config, 0)   # the periodic map is singular at the critical inclination
@@ -194,11 +211,16 @@ class OrbitPlantNode(Node):
                                      lambda m, topic_sc=sc.name: self._on_command(m, topic_sc),
                                      lockstep.DATA_QOS)
         self.participant = lockstep.LockstepParticipant(self, self._on_tick)
+        self.ended: core.EndCondition | None = None
         self.get_logger().info(
             f'truth model {self.config.truth_model}, constants {self.config.constants.name}, spacecraft '
-            f'{", ".join(s.name for s in self.config.spacecraft)}, thrust limit {self.config.thrust_limit}')
+            f'{", ".join(s.name for s in self.config.spacecraft)}, thrust limit {self.config.thrust_limit}, '
+            f'delta-v limit {self.config.delta_v_limit}, impact floor {self.config.impact_altitude_m:g} m; '
+            + '; '.join(s.describe() for s in self.config.spacecraft))
 
     def _on_tick(self, t_ns: int) -> bool:
+        if self.ended is not None:
+            return False                       # stepping no more (the process is exiting)
         if self.plant is None:
             self.plant = core.OrbitPlant(self.config, t_ns)
             early, self._early = self._early, []
@@ -207,7 +229,20 @@ class OrbitPlantNode(Node):
         else:
             self.plant.step_to(t_ns)
         self._publish()
+        ended = self.plant.end_condition()
+        if ended is not None:
+            self._end(ended)
+            return False
         return True
+
+    def _end(self, ended: core.EndCondition) -> None:
+        """Physics ended the run: one line saying why, the last states delivered, exit (not acknowledged)."""
+        from rclpy.duration import Duration
+        self.ended = ended
+        self.get_logger().error(lockstep.exit_reason_line(EXIT_END_CONDITION, ended.describe()))
+        for pub in self._state_pubs.values():
+            pub.wait_for_all_acked(Duration(seconds=1))
+        lockstep.request_exit(self, EXIT_END_CONDITION)
 
     def _publish(self) -> None:
         states = self.plant.states()

@@ -72,9 +72,9 @@ class ProcessHost:
     def stop(self) -> None:
         processes.stop_all(list(self.procs.values()))
 
-    def log_tail(self, name: str) -> list[str]:
+    def log_tail(self, name: str, lines: int = processes.LOG_TAIL_LINES) -> list[str]:
         """The last lines of the node's log file."""
-        return processes.log_tail(rundir.log_path(self.out, name))
+        return processes.log_tail(rundir.log_path(self.out, name), lines)
 
     def node_records(self) -> list[NodeRecord]:
         records = []

@@ -161,11 +161,11 @@ class InProcessHost:
             node.destroy_node()
             del self.nodes[name]
 
-    def log_tail(self, name: str) -> list[str]:
+    def log_tail(self, name: str, lines: int = processes.LOG_TAIL_LINES) -> list[str]:
         """The last lines of the combined log (tracebacks carry no logger name)."""
         sys.stdout.flush()
         sys.stderr.flush()
-        return processes.log_tail(self.out / 'logs' / COMBINED_LOG)
+        return processes.log_tail(self.out / 'logs' / COMBINED_LOG, lines)
 
     def node_records(self) -> list[NodeRecord]:
         return [NodeRecord(name=s.name, package=s.package, executable=s.executable,

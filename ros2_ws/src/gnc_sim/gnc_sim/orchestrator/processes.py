@@ -129,7 +129,10 @@ def describe_exit(code: int) -> str:
     return f'code {code}'
 
 
-def log_tail(path: Path, lines: int = 12) -> list[str]:
+LOG_TAIL_LINES = 12
+
+
+def log_tail(path: Path, lines: int = LOG_TAIL_LINES) -> list[str]:
     """The last ``lines`` lines of a log file (empty if there is none)."""
     try:
         text = path.read_text(errors='replace')

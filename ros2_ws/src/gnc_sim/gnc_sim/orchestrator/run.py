@@ -54,6 +54,7 @@ DRAIN_QUIET_S = 0.3          # after the end, stop once no message came for this
 DRAIN_MAX_S = 5.0            # longest drain, and wait for the clock to exit [s]
 STATUS_GRACE_S = 1.0         # after the clock exits, wait this long for its last status [s]
 BAG_SETTLE_S = 0.5           # bag: all: start once no new topic appeared for this long [s]
+EXIT_REASON_LINES = 400      # log lines searched for a node's 'exiting with code N: <why>' line
 DISCOVER_INTERVAL_S = 1.0    # bag: all: how often the run looks for topics that appeared [s]
 
 
@@ -527,6 +528,8 @@ class _Run:
         if self.spec.figures and recorder is not None:
             outcome = self._figures(recorder, outcome)
         if not outcome.ok and outcome.log_node and host is not None:
+            outcome = supervise.with_exit_reason(outcome, host.log_tail(outcome.log_node, EXIT_REASON_LINES),
+                                                 host.exit_code(outcome.log_node))
             facts.log_tail = host.log_tail(outcome.log_node)
         if recorder is not None:
             recorder.close()

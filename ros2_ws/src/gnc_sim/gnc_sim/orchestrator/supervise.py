@@ -134,6 +134,27 @@ def last_progress(last_tick: float | None, clock_started: float | None,
     return max(times) if times else now
 
 
+def exit_reason(log_lines, code: int) -> str | None:
+    """The reason a node gave for exiting with ``code``: the text after the last
+    ``exiting with code <code>: `` in its log lines (``gnc_sim.lockstep.exit_reason_line``), or None."""
+    marker = f'exiting with code {int(code)}: '
+    for line in reversed(list(log_lines)):
+        where = line.find(marker)
+        if where >= 0:
+            return line[where + len(marker):].strip() or None
+    return None
+
+
+def with_exit_reason(outcome: Outcome, log_lines, code: int | None) -> Outcome:
+    """A node-exit outcome with the node's own one-line reason appended (unchanged if it gave none)."""
+    if outcome.ok or outcome.kind != NODE_EXIT or code is None:
+        return outcome
+    why = exit_reason(log_lines, code)
+    if not why:
+        return outcome
+    return Outcome(outcome.ok, outcome.culprit, f'{outcome.reason}: {why}', outcome.kind, outcome.log_node)
+
+
 def exit_code(outcome: Outcome) -> int:
     """0 ok; 130 / 143 interrupted by SIGINT / SIGTERM; 1 any other failure."""
     if outcome.ok:
