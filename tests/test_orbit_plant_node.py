@@ -8,6 +8,7 @@ import json
 import math
 import subprocess
 import sys
+import time
 from pathlib import Path
 
 import numpy as np
@@ -191,13 +192,16 @@ BAD_COMMANDS = {   # published at t = 0 unless said otherwise -> what the error 
 PAST = ((S, 'servicer', 'eci', 150.0, 30.0, (1.0, 0.0, 0.0)), 'in the past')   # published at t = 200 s
 
 
-def fly(tmp_path, env, domain_id, step_s, plan, end_s=300.0, tag='run'):
+ACCELERATION_LIMIT = ('thrust_limit:=acceleration', 'max_acceleration_mps2:=5.0')
+
+
+def fly(tmp_path, env, domain_id, step_s, plan, end_s=300.0, tag='run', plant_params=ACCELERATION_LIMIT):
     log_dir = tmp_path / tag
     log_dir.mkdir()
     commander = Commander(domain_id, plan)
     commands = {
-        'orbit_plant': [executable('orbit_plant', 'orbit_plant'), '--ros-args', '-p', 'use_sim_time:=true',
-                        '-p', 'thrust_limit:=acceleration', '-p', 'max_acceleration_mps2:=5.0'],
+        'orbit_plant': [executable('orbit_plant', 'orbit_plant'), '--ros-args', '-p', 'use_sim_time:=true']
+        + [a for p in plant_params for a in ('-p', p)],
         'sim_clock': [executable('gnc_sim', 'sim_clock'), '--ros-args', '-p', 'use_sim_time:=true',
                       '-p', 'mode:=lockstep', '-p', f'step_s:={step_s}', '-p', f'end_s:={end_s}',
                       '-p', 'participants:=[orbit_plant,commander]'],
@@ -269,3 +273,105 @@ def test_a_commanded_burn_is_flown_whatever_the_tick_phase_and_every_bad_command
     # another tick phase (7.5 s steps), the good burn alone: the same trajectory
     other, _, _ = fly(tmp_path, fast_env, ros_domain.domain_id, 7.5, {0: [good]}, tag='step-7.5')
     assert np.linalg.norm(other['servicer'][300 * NS][:3] - final[:3]) < 1e-3          # [m]
+
+
+def test_a_1e6_mps_command_is_refused_by_default_and_nothing_is_flown(tmp_path, fast_env, ros_domain):
+    """The plant's default limits (the spacecraft configuration): a 1e6 m/s impulse is rejected naming
+    the per-burn delta-v limit; the servicer's states equal those of a run without the command, bit for bit."""
+    huge = (S, 'servicer', 'eci', 20.0, 30.0, (1e6, 0.0, 0.0))
+    states, log_dir, applied = fly(tmp_path, fast_env, ros_domain.domain_id, 10.0, {0: [huge]}, end_s=100.0,
+                                   tag='huge', plant_params=())
+    clean, _, _ = fly(tmp_path, fast_env, ros_domain.domain_id, 10.0, {}, end_s=100.0, tag='clean', plant_params=())
+    log = (log_dir / 'orbit_plant.log').read_text()
+    assert log.count('rejected, no thrust') == 1, log
+    assert "delta-v 1e+06 m/s exceeds the servicer's per-burn limit 2858" in log, log
+    assert 'burn scheduled' not in log and applied == {'servicer': [], 'target': []}
+    assert states['servicer'].keys() == clean['servicer'].keys() and len(clean['servicer']) == 11
+    for t_ns, rv in clean['servicer'].items():
+        assert np.array_equal(states['servicer'][t_ns], rv), t_ns
+
+
+class Injector(TestProcessNode):
+    """This process's node on a paused run's domain: publishes one impulse command (transient local), waits
+    until the plant has it, then plays the clock (the standard /set_simulation_state)."""
+
+    def __init__(self, domain_id: int):
+        super().__init__(domain_id, 'injector')
+        from gnc_msgs.msg import ImpulseCommand
+        from simulation_interfaces.srv import SetSimulationState
+
+        from gnc_sim import lockstep
+        self.lockstep = lockstep
+        self.msg = ImpulseCommand()
+        self.pub = self.node.create_publisher(ImpulseCommand, S, lockstep.DATA_QOS)
+        self.play_client = self.node.create_client(SetSimulationState, '/set_simulation_state')
+
+    def inject_and_play(self, start_s: float, duration_s: float, dv) -> None:
+        from rclpy.duration import Duration
+        from simulation_interfaces.msg import Result, SimulationState
+        msg = self.msg
+        msg.spacecraft, msg.burn_duration_s, msg.header.frame_id = 'servicer', duration_s, 'eci'
+        self.lockstep.time_msg(round(start_s * NS), msg.burn_start)
+        msg.delta_v_eci_mps.x, msg.delta_v_eci_mps.y, msg.delta_v_eci_mps.z = (float(c) for c in dv)
+        self.spin_until(lambda: self.pub.get_subscription_count() > 0, 30.0, "the plant's command subscription")
+        self.pub.publish(msg)
+        assert self.pub.wait_for_all_acked(Duration(seconds=10)), 'the plant did not acknowledge the command'
+        self.spin_until(self.play_client.service_is_ready, 30.0, '/set_simulation_state')
+        request = self.play_client.srv_type.Request()
+        request.state = SimulationState(state=SimulationState.STATE_PLAYING)
+        future = self.play_client.call_async(request)
+        self.spin_until(future.done, 30.0, 'the answer of /set_simulation_state')
+        assert future.result().result.result == Result.OK, future.result()
+
+
+def test_a_huge_burn_with_the_limits_off_ends_the_run_at_the_impact(tmp_path, fast_env):
+    """Limits off, a burn that stops the servicer: it falls, and at the first tick below 100 km the
+    plant logs one line and exits 5; the run fails naming the servicer and the sim time, with
+    results.json, the CSVs up to the impact and the figures of what was flown."""
+    path = coast_scenario(tmp_path, end_s=2000.0, step_s=5.0, thrust_limit='none', delta_v_limit='none')
+    document = yaml.safe_load(path.read_text())
+    document['scenario']['record'].append({'topic': '/servicer/applied_burn', 'type': 'gnc_msgs/msg/ImpulseCommand'})
+    path.write_text(yaml.safe_dump(document, sort_keys=False))
+    velocity = core.coast_reference(SERVICER, [0.0, 10.0])[-1][3:]
+    out, stderr = tmp_path / 'run', tmp_path / 'orchestrator.err'
+    with open(stderr, 'w') as err:
+        proc = subprocess.Popen([sys.executable, '-m', 'gnc_sim.orchestrator', 'run', str(path), '--out', str(out),
+                                 '--no-progress', '--paused'], env=fast_env, stdout=subprocess.DEVNULL, stderr=err,
+                                text=True)
+    injector = None
+    try:
+        deadline = time.monotonic() + 90.0
+        while 'clock paused at t=' not in stderr.read_text():
+            assert proc.poll() is None and time.monotonic() < deadline, stderr.read_text()
+            time.sleep(0.05)
+        injector = Injector(int(stderr.read_text().split('ROS domain ')[1].split()[0]))
+        injector.inject_and_play(10.0, 1.0, -velocity)
+        injector.spin_until(lambda: proc.poll() is not None, 150.0, 'the run to end')
+    finally:
+        if injector is not None:
+            injector.close()
+        if proc.poll() is None:
+            proc.kill()
+            proc.wait()
+    assert proc.returncode == 1, stderr.read_text()
+    results = json.loads((out / 'results.json').read_text())
+    failure = results['failure']
+    assert results['status'] == 'failed' and failure['culprit'] == 'orbit_plant' and failure['kind'] == 'node_exit'
+    sim_time = results['sim_time_s']
+    assert 300.0 < sim_time < 450.0            # the free fall from about 7,000 km (test_orbit_plant_limits)
+    assert failure['reason'] == (f"node 'orbit_plant' exited with code 5 at sim time {sim_time:.3f} s: servicer hit "
+                                 f'the Earth at sim time {sim_time:.3f} s: altitude ' +
+                                 failure['reason'].split(': altitude ')[1]), failure['reason']
+    assert 'below the floor impact_altitude_m = 100.000 km' in failure['reason']
+    log = (out / 'logs' / 'orbit_plant.log').read_text()
+    assert log.count('exiting with code 5: ') == 1 and 'burn scheduled for servicer' in log
+    assert f"run failed: {failure['reason']}" in stderr.read_text()
+    # everything recorded up to the impact is kept, and the figures describe it
+    times, states = recorded(out, 'servicer')
+    assert times[-1] == sim_time and len(times) == round(sim_time / 5.0) + 1
+    altitude = np.linalg.norm(states[:, :3], axis=1) - core.EQUATORIAL_RADIUS_M
+    assert altitude[-1] < 100e3 <= altitude[-2]
+    figures = results['figures']
+    assert figures['servicer']['min_altitude_m'] == altitude[-1] and figures['servicer']['burns_flown'] == 1
+    assert figures['target']['max_position_error_m'] < 2e-3 and 'missing' not in figures
+    assert (out / 'orbit_coast_orbits.png').stat().st_size > 1000
