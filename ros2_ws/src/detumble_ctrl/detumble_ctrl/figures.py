@@ -17,7 +17,8 @@ and the nodes' parameters from ``params/<node>.yaml`` (the nodes are found in th
 - ``parameters``: every parameter the paper leaves unstated as the nodes ran with it (orbit,
   dipole geometry, saturation, control period, gain and the xi_m in it, |b_mean|, step rule), in SI;
 
-and writes ``omega_norm.csv`` (t [s], t [orbits], |omega| [rad/s]) and ``detumbling.png`` (|omega|
+``missing`` names what could not be computed and why (fewer than two states, NaN rates: never an
+exception, ``gnc_sim.recorded.guarded``), and writes ``omega_norm.csv`` (t [s], t [orbits], |omega| [rad/s]) and ``detumbling.png`` (|omega|
 and the applied dipole against orbits, like the paper's Figs. 3 and 4) into the run folder, and
 ``omega_components.png``: the body rate components w1, w2, w3 (the paper's Fig. 3), |omega| with the
 dipole components m1, m2, m3 beside it (Fig. 4 with the commands), and the angle alpha between
@@ -35,7 +36,7 @@ import numpy as np
 import yaml
 
 from gnc_core.detumble import metrics, sampled
-from gnc_sim.recorded import stamp_s, vectors
+from gnc_sim.recorded import attempt, guarded, missing, stamp_s, vectors
 
 STATE_TOPIC = '/attitude/state'
 COMMAND_TOPIC = '/attitude/dipole_command'
@@ -78,19 +79,28 @@ def history(records: Mapping[str, list]) -> dict[str, np.ndarray]:
     return out
 
 
-def compute(run_dir, records: Mapping[str, list]) -> dict[str, Any]:
+def _compute(run_dir: Path, records: Mapping[str, list], figures: dict) -> None:
     from detumble_ctrl import node as ctrl_node
     from gnc_sim.attitude_plant_params import plant_config
-    run_dir = Path(run_dir)
     plant = plant_config(node_params(run_dir, 'attitude_plant', 'attitude_plant'))
     ctrl = ctrl_node.controller_config(node_params(run_dir, 'detumble_ctrl', 'detumble_ctrl'))
     period = plant['orbit'].period_s
     h = history(records)
     t, rate = h['t'], np.linalg.norm(h['omega'], axis=-1)
-    figures: dict[str, Any] = {'states': int(t.size), 'commands': int(h['t_m'].size)}
+    figures.update({'states': int(t.size), 'commands': int(h['t_m'].size)})
     figures['parameters'] = _parameters(plant, ctrl)
     if t.size < 2:
-        return figures
+        missing(figures, 'detumbling', f'{t.size} attitude state(s) recorded: at least two are needed',
+                names=('t95_orbits', 'tF_orbits'))
+        return
+    if attempt(figures, 'detumbling', _metrics, t, rate, h, plant, period, figures, names=('t95_orbits', 'tF_orbits')):
+        attempt(figures, 'outputs', _write_outputs, run_dir, t, rate, h, period, figures)
+
+
+compute = guarded(_compute)
+
+
+def _metrics(t, rate, h, plant, period, figures) -> bool:
     t95 = float(metrics.reduction_time(t, rate, period))
     t_f = float(metrics.rest_time(t, rate, period))
     figures.update({
@@ -113,8 +123,7 @@ def compute(run_dir, records: Mapping[str, list]) -> dict[str, Any]:
             if math.isfinite(end) else None
         figures['energy_total_Am2s'] = float(metrics.energy_index(t_m, m))
         figures['peak_dipole_sum_Am2'] = float(metrics.peak_dipole_sum(h['m']))
-    _write_outputs(run_dir, t, rate, h, period, figures)
-    return figures
+    return True
 
 
 def duty_cycled(t_m, m, period_ns: int, duty_off_ns: int):

@@ -19,7 +19,7 @@ can rely on (SI; times in sim seconds, orbits of the servicer's initial Kepleria
   burn to the end of the run), ``hold_radius_m`` (guidance's ``hold.radius_m``), ``hold_within_radius``,
   ``hold_s`` (how long the hold lasted);
 - ``completed``: the hold was reached; ``missing``: what could not be computed, and why (a figures
-  function never dies on a bad trajectory: it reports what it cannot compute).
+  function never dies on a bad trajectory: it reports what it cannot compute; ``gnc_sim.recorded.guarded``).
 Plots: ``mission_rate.png`` (|omega|(t), phase changes marked), ``mission_distance.png`` (distance to the
 target), ``mission_transfer_plane.png`` (the transfer in the target's orbit plane, reference dashed),
 ``mission_transfer_3d.png``, ``mission_commands.png`` (dipole commands and Delta v per burn).
@@ -38,7 +38,7 @@ from gnc_core.detumble import metrics
 from gnc_core.orbit.constants import constants_by_name
 from gnc_sim.offline_params import flatten
 from gnc_sim.orchestrator.rundir import node_parameters
-from gnc_sim.recorded import orbit_states, pyplot, stamp_s, vectors
+from gnc_sim.recorded import attempt, guarded, missing, orbit_states, pyplot, stamp_s, vectors
 
 GUIDANCE_NODE = 'guidance'
 DEFAULT_HOLD_RADIUS_M = 100.0
@@ -49,32 +49,45 @@ def _note(text: str) -> None:
     print(f'figures: {text}', file=sys.stderr, flush=True)
 
 
-def compute(run_dir, records: Mapping[str, list]) -> dict[str, Any]:
-    run_dir = Path(run_dir)
-    figures: dict[str, Any] = {'missing': {}}
+def _compute(run_dir: Path, records: Mapping[str, list], figures: dict) -> None:
+    figures['missing'] = {}
     params = flatten(node_parameters(run_dir, GUIDANCE_NODE))
     constants = constants_by_name(str(params.get('constants', 'standard')))
+    figures['completed'] = False
     figures['phases'] = [dict(name=r['name'], start_s=stamp_s(r), reason=r['reason'])
                          for r in sorted(records.get('/mission/phase', []), key=lambda r: int(r['sequence']))]
+    figures['completed'] = any(p['name'] == 'hold' for p in figures['phases'])
     ts, xs = orbit_states(records.get('/servicer/orbit_state', []))
     tt, xt = orbit_states(records.get('/target/orbit_state', []))
-    period = 2 * math.pi * math.sqrt(_semi_major_axis(xs[0], constants.mu) ** 3 / constants.mu) if ts.size else math.nan
+    period = _period(xs[0], constants.mu) if ts.size else math.nan
+    if not math.isfinite(period):
+        missing(figures, 'orbit period', 'no servicer orbit state recorded' if not ts.size else
+                "the servicer's first recorded state is not on an elliptic orbit")
     figures['orbit_period_s'] = period
-    rate_t, rate = _detumble(records, period, figures)
+    rate_t, rate = attempt(figures, 'detumble', _detumble, records, period, figures) or (np.zeros(0), np.zeros(0))
     statuses = sorted(records.get('/guidance/status', []), key=stamp_s)
-    reference = _design(run_dir, statuses, ts, xs, tt, xt, params, figures)
+    reference = attempt(figures, 'design', _design, run_dir, statuses, ts, xs, tt, xt, params, figures)
     relative = _relative(ts, xs, tt, xt)
     burns = _burns(records)
-    _arrival(statuses, burns, relative, reference, params, figures)
-    figures['completed'] = any(p['name'] == 'hold' for p in figures['phases'])
+    attempt(figures, 'arrival', _arrival, statuses, burns, relative, reference, params, figures)
     _note('plots')
-    figures['plots'] = _plots(run_dir, figures, rate_t, rate, relative, (ts, xs, tt, xt), reference, records, burns)
-    return figures
+    figures['plots'] = attempt(figures, 'plots', _plots, run_dir, figures, rate_t, rate, relative,
+                               (ts, xs, tt, xt), reference, records, burns)
+
+
+compute = guarded(_compute)
 
 
 def _semi_major_axis(rv, mu) -> float:
     r, v = np.linalg.norm(rv[:3]), np.linalg.norm(rv[3:])
     return float(1.0 / (2.0 / r - v * v / mu))
+
+
+def _period(rv, mu) -> float:
+    """Keplerian period of the state [s]; NaN when it is not on an elliptic orbit (or not finite)."""
+    with np.errstate(divide='ignore', invalid='ignore'):
+        a = _semi_major_axis(rv, mu)
+    return 2 * math.pi * math.sqrt(a ** 3 / mu) if math.isfinite(a) and a > 0 else math.nan
 
 
 def _detumble(records, period, figures):

@@ -17,7 +17,9 @@ same reference, a deterministic design):
   (and the paper's omega = -argp) over the recorded states of the coast, its duration T_i and the
   |dv_i| that ends it; ``table2_reference``: the designed reference's orbits the same way; the file
   ``table2.md`` puts flown, reference and the paper's Table 2 side by side;
-- ``process_model``; ``completed``: the last impulse was commanded (the run reached t_N).
+- ``process_model``; ``completed``: the last impulse was commanded (the run reached t_N);
+- ``missing``: what could not be computed and why (``gnc_sim.recorded.guarded``: a bad trajectory, an
+  escaping or impacting servicer, a short or empty record gives the figures it can, never an exception).
 Plots: ``rendezvous_distance.png`` (distance to the target and to the reference), ``rendezvous_xy.png``
 (the paper's Figs. 9-10), ``rendezvous_control.png`` (the commanded acceleration over each burn beside
 u_d: Fig. 8), ``rendezvous_delta_v.png`` (commanded minus reference Delta v per impulse, ECI components:
@@ -36,7 +38,7 @@ from gnc_core.guidance import table1
 from gnc_core.orbit import elements as el
 from gnc_sim.offline_params import flatten
 from gnc_sim.orchestrator.rundir import node_parameters
-from gnc_sim.recorded import orbit_states, pyplot, stamp_s
+from gnc_sim.recorded import attempt, guarded, missing, orbit_states, pyplot, stamp_s
 
 GUIDANCE_NODE = 'guidance'
 
@@ -84,10 +86,9 @@ def reference_from_params(run_dir: Path):
     return build_reference(config, params)
 
 
-def compute(run_dir, records: Mapping[str, list]) -> dict[str, Any]:
-    run_dir = Path(run_dir)
+def _compute(run_dir: Path, records: Mapping[str, list], figures: dict) -> None:
     flat = flatten(node_parameters(run_dir, GUIDANCE_NODE))
-    figures: dict[str, Any] = {'process_model': str(flat.get('process_model', 'first_order'))}
+    figures['process_model'] = str(flat.get('process_model', 'first_order'))
     reference = reference_from_params(run_dir)
     mu = reference.mu
     figures['reference_delta_v_mps'] = reference.total_delta_v
@@ -115,6 +116,10 @@ def compute(run_dir, records: Mapping[str, list]) -> dict[str, Any]:
     ts, xs = orbit_states(records.get('/servicer/orbit_state', []))
     tt, xt = orbit_states(records.get('/target/orbit_state', []))
     figures['t_final_s'] = None
+    if not figures['completed']:
+        missing(figures, 'arrival', f'the last impulse ({reference.n_impulses}) was not commanded')
+    elif not (ts.size and tt.size):
+        missing(figures, 'arrival', 'no servicer or no target state was recorded')
     if figures['completed'] and ts.size and tt.size:
         last = commands[-1]
         burn = float(last['burn_duration_s'])
@@ -131,21 +136,33 @@ def compute(run_dir, records: Mapping[str, list]) -> dict[str, Any]:
             figures['final_distance_m'] = float(dist[after[0]])
             figures['final_relative_speed_mps'] = float(speed[after[0]])
             figures['final_state_time_s'] = float(common[after[0]])
+        else:
+            missing(figures, 'arrival', 'no recorded state after the last burn',
+                    names=('final_distance_m', 'final_relative_speed_mps'))
         near = common >= t_n - 0.5 * burn
         if np.any(near):
             figures['closest_approach_m'] = float(dist[near].min())
-        ref_dist = np.linalg.norm(xs[:, :3] - reference.state(ts)[:, :3], axis=1)
-        figures['max_reference_deviation_m'] = float(ref_dist[ts <= t_n].max()) if np.any(ts <= t_n) else None
-        figures['table2'] = _table2(ts, xs, commands, dvs, kinds, mu)
+        ref_dist = attempt(figures, 'reference deviation', lambda: np.linalg.norm(
+            xs[:, :3] - reference.state(ts)[:, :3], axis=1), names=('max_reference_deviation_m',))
+        if ref_dist is not None:
+            figures['max_reference_deviation_m'] = float(ref_dist[ts <= t_n].max()) if np.any(ts <= t_n) else None
         figures['table2_reference'] = _reference_table(reference)
-        (run_dir / 'table2.md').write_text(table2_markdown(figures['table2'], figures['table2_reference']))
-        _plot(run_dir, common, dist, ts, ref_dist, xs, xt, reference, t_n)
-        _plot_control(run_dir, commands, dvs, reference, float(flat.get('burn_duration_s', 30.0)))
-        _plot_delta_v(run_dir, np.array(dvs), kinds, reference.impulses.delta_v)
-        figures['plots'] = ['rendezvous_distance.png', 'rendezvous_xy.png', 'rendezvous_control.png',
-                            'rendezvous_delta_v.png']
-        figures['tables'] = ['table2.md']
-    return figures
+        table = attempt(figures, 'table2', _table2, ts, xs, commands, dvs, kinds, mu, names=('table2',))
+        if table is not None:
+            figures['table2'] = table
+            (run_dir / 'table2.md').write_text(table2_markdown(figures['table2'], figures['table2_reference']))
+            figures['tables'] = ['table2.md']
+        plots = [('rendezvous_distance.png', 'rendezvous_xy.png'), ('rendezvous_control.png',),
+                 ('rendezvous_delta_v.png',)]
+        done = [attempt(figures, f'plot {names[0]}', function) is not None for names, function in zip(plots, (
+            lambda: _plot(run_dir, common, dist, ts, ref_dist if ref_dist is not None else np.full(ts.size, np.nan),
+                          xs, xt, reference, t_n) or True,
+            lambda: _plot_control(run_dir, commands, dvs, reference, float(flat.get('burn_duration_s', 30.0))) or True,
+            lambda: _plot_delta_v(run_dir, np.array(dvs), kinds, reference.impulses.delta_v) or True))]
+        figures['plots'] = [name for names, ok in zip(plots, done) if ok for name in names]
+
+
+compute = guarded(_compute)
 
 
 def _table2(ts, xs, commands, dvs, kinds, mu):

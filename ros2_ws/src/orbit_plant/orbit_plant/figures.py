@@ -23,7 +23,7 @@ import numpy as np
 
 from gnc_core.orbit.constants import constants_by_name
 from gnc_sim.orchestrator.rundir import node_parameters
-from gnc_sim.recorded import attempt, guarded
+from gnc_sim.recorded import attempt, guarded, missing
 
 from orbit_plant import core
 
@@ -52,33 +52,50 @@ def _compute(run_dir: Path, records: Mapping[str, list], figures: dict) -> None:
         if not topic.endswith(SUFFIX) or not rows:
             continue
         name = topic[1:-len(SUFFIX)]
-        result = attempt(figures, name, _compare, rows, constants, names=(name,))
+        result = attempt(figures, name, _compare, name, rows, constants, figures, names=(name,))
         if result is None:
             continue
         figures[name], series[name] = result
         applied = records.get(f'/{name}/applied_burn')
         if applied is not None:
             figures[name]['burns_flown'] = len(applied)
-    if series:
-        attempt(figures, 'plots', _plot, run_dir, series, figures['truth_model'], names=('plots',))
-        if 'plots' not in figures.get('missing', {}):
-            figures['plots'] = ['orbit_coast_errors.png', 'orbit_coast_orbits.png']
+    if not series:
+        missing(figures, 'orbit states', 'no /<name>/orbit_state rows were recorded')
+        return
+    attempt(figures, 'plots', _plot, run_dir, series, figures['truth_model'], names=('plots',))
+    if 'plots' not in figures.get('missing', {}):
+        figures['plots'] = ['orbit_coast_errors.png', 'orbit_coast_orbits.png']
 
 
-def _compare(rows, constants):
-    """Figures of one spacecraft's published states against DOP853 from its first state, and the series."""
+def _compare(name, rows, constants, figures):
+    """Figures of one spacecraft's published states (altitude, energy) and against DOP853 from its
+    first state, and the series (times, states, position error) for the plots. Non-finite states are
+    left out (named in ``missing``); a DOP853 coast that cannot be propagated (a trajectory into the
+    Earth's centre) leaves the comparison null (named in ``missing``)."""
     times, states = states_from_rows(rows)
+    finite = np.all(np.isfinite(states), axis=1)
+    if not np.all(finite):
+        missing(figures, f'{name} states', f'{int((~finite).sum())} of {len(times)} states are not finite (the first '
+                f'at t = {times[~finite][0]:.3f} s): left out')
+        times, states = times[finite], states[finite]
+    if not len(times):
+        raise ValueError('no finite state')
     r = np.linalg.norm(states[:, :3], axis=-1)
-    energy = 0.5 * np.einsum('ij,ij->i', states[:, 3:], states[:, 3:]) - constants.mu / r
-    reference = core.coast_reference(states[0], times, constants) if len(times) > 1 else states[:1]
+    with np.errstate(divide='ignore'):
+        energy = 0.5 * np.einsum('ij,ij->i', states[:, 3:], states[:, 3:]) - constants.mu / r
+    result = {'states': int(len(times)), 'duration_s': float(times[-1] - times[0]),
+              'min_altitude_m': float(r.min() - core.EQUATORIAL_RADIUS_M),
+              'final_specific_energy_jpkg': float(energy[-1])}
+    reference = attempt(figures, f'{name} vs DOP853', core.coast_reference, states[0], times, constants) \
+        if len(times) > 1 else states[:1]
+    if reference is None:
+        result.update(max_position_error_m=None, final_position_error_m=None, max_velocity_error_mps=None)
+        return result, (times, states, np.full(len(times), np.nan))
     dr = np.linalg.norm(states[:, :3] - reference[:, :3], axis=-1)
     dv = np.linalg.norm(states[:, 3:] - reference[:, 3:], axis=-1)
-    figures = {'states': int(len(times)), 'duration_s': float(times[-1] - times[0]),
-               'max_position_error_m': float(dr.max()), 'final_position_error_m': float(dr[-1]),
-               'max_velocity_error_mps': float(dv.max()),
-               'min_altitude_m': float(r.min() - core.EQUATORIAL_RADIUS_M),
-               'final_specific_energy_jpkg': float(energy[-1])}
-    return figures, (times, states, dr)
+    result.update(max_position_error_m=float(dr.max()), final_position_error_m=float(dr[-1]),
+                  max_velocity_error_mps=float(dv.max()))
+    return result, (times, states, dr)
 
 
 compute = guarded(_compute)

@@ -20,6 +20,7 @@ from typing import Any, Mapping
 
 from gnc_sim.demo import dynamics
 from gnc_sim.orchestrator.rundir import node_parameters
+from gnc_sim.recorded import guarded, missing
 
 STATE_TOPIC = '/demo/attitude_state'
 COMMAND_TOPIC = '/demo/dipole_command'
@@ -52,11 +53,16 @@ def plant_and_controller(run_dir: Path) -> tuple[dynamics.PlantParams, dynamics.
     return plant, ctrl
 
 
-def compute(run_dir, records: Mapping[str, list[Mapping[str, Any]]]) -> dict[str, Any]:
-    """The demo's figures (see the module docstring); {} parts are left out when not recorded."""
+def _compute(run_dir: Path, records: Mapping[str, list[Mapping[str, Any]]], figures: dict) -> None:
+    """The demo's figures (see the module docstring); {} parts are left out when not recorded, and
+    named in ``missing`` (never an exception: ``gnc_sim.recorded.guarded``)."""
     states = sorted(records.get(STATE_TOPIC) or [], key=_stamp_s)
     commands = records.get(COMMAND_TOPIC) or []
-    figures: dict[str, Any] = {'states': len(states), 'commands': len(commands)}
+    figures.update({'states': len(states), 'commands': len(commands)})
+    if not states:
+        missing(figures, 'decay', f'no {STATE_TOPIC} recorded')
+    if not commands:
+        missing(figures, 'commands', f'no {COMMAND_TOPIC} recorded')
     plant, ctrl = plant_and_controller(Path(run_dir))
     a = dynamics.decay_rate_per_s(plant, ctrl)
     figures['decay_time_constant_s'] = 1.0 / a if a > 0 else math.inf
@@ -79,4 +85,6 @@ def compute(run_dir, records: Mapping[str, list[Mapping[str, Any]]]) -> dict[str
             any(_as_bool(c.get(f'saturated.{i}', False)) for i in range(3)) for c in commands)
         figures['max_abs_dipole_am2'] = max(
             abs(float(c[f'dipole_body_am2.{axis}'])) for c in commands for axis in 'xyz')
-    return figures
+
+
+compute = guarded(_compute)
