@@ -375,3 +375,25 @@ def test_a_huge_burn_with_the_limits_off_ends_the_run_at_the_impact(tmp_path, fa
     assert figures['servicer']['min_altitude_m'] == altitude[-1] and figures['servicer']['burns_flown'] == 1
     assert figures['target']['max_position_error_m'] < 2e-3 and 'missing' not in figures
     assert (out / 'orbit_coast_orbits.png').stat().st_size > 1000
+
+
+def test_an_orbit_that_dips_below_the_floor_ends_the_run_at_perigee_in_process(tmp_path, ros_env):
+    """No command at all: an initial orbit with its perigee 80 km up (above the surface, so a valid
+    start) ends the run when the servicer goes below impact_altitude_m, in-process too."""
+    perigee = core.EQUATORIAL_RADIUS_M + 80e3
+    a = 6600e3
+    servicer = {'initial_state': 'elements', 'a_m': a, 'e': 1.0 - perigee / a, 'i_deg': 5.0, 'raan_deg': 10.0,
+                'argp_deg': 0.0, 'true_anomaly_deg': 300.0}
+    path = coast_scenario(tmp_path, end_s=3000.0, step_s=10.0, servicer=servicer)
+    proc = orchestrate([str(path), '--out', str(tmp_path / 'run'), '--in-process', '--no-progress'], ros_env)
+    assert proc.returncode == 1, proc.stderr[-3000:]
+    results = json.loads((tmp_path / 'run' / 'results.json').read_text())
+    sim_time = results['sim_time_s']
+    assert results['status'] == 'failed' and results['failure']['culprit'] == 'orbit_plant'
+    assert f"exited with code 5 at sim time {sim_time:.3f} s: servicer hit the Earth at sim time {sim_time:.3f} s" \
+        in results['failure']['reason'], results['failure']
+    times, states = recorded(tmp_path / 'run', 'servicer')
+    altitude = np.linalg.norm(states[:, :3], axis=1) - core.EQUATORIAL_RADIUS_M
+    assert times[-1] == sim_time and altitude[-1] < 100e3 <= altitude[:-1].min()
+    assert 80e3 < altitude[-1]                       # before the perigee: it ended at the first tick below
+    assert results['figures']['servicer']['min_altitude_m'] == altitude[-1]
