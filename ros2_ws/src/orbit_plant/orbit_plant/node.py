@@ -18,7 +18,9 @@ tick that integrates over burn_start. In lockstep, a command published by a part
 it acknowledges tick t_k, with burn_start >= t_k, is in time (the clock sends t_k+1 only after
 that acknowledgement); guidance that wants margin schedules burn_start at a later tick. A late
 command is rejected, not flown late. Rejected (logged error, no thrust, the node keeps running):
-NaN/Inf, burn_duration_s <= 0, burn start in the past, above the thrust limit, an unknown
+NaN/Inf, burn_duration_s <= 0, burn start in the past, above the spacecraft's per-burn delta-v
+limit (the rocket equation over the propellant left) or its thrust (both on by default, from
+``<name>.thrust_n``, ``.mass_kg``, ``.isp_s``, ``.propellant_kg``), an unknown
 spacecraft (or one that does not match the topic), a frame_id other than 'eci', a header.stamp
 after the newest published state (the stamp is that of the state the command answers), a burn
 that overlaps one already scheduled for that spacecraft.
@@ -29,6 +31,11 @@ tick when it accepted it (sim time), frame_id 'eci', spacecraft, burn_start, bur
 delta_v_eci_mps of the scheduled ``core.Burn`` (duration rounded to whole ns, delta_v =
 acceleration x that duration [m/s]), so a recorder sees what was flown, not what was asked.
 Rejected commands are not published (only logged).
+
+End conditions: a spacecraft below ``impact_altitude_m`` or on an escape ends the run: the node
+publishes that tick's states, logs one line (``lockstep.exit_reason_line``) naming the spacecraft,
+the sim time and the altitude or energy, does not acknowledge the tick and exits with
+``EXIT_END_CONDITION`` (5).
 
 Truth model (``truth_model``): 'cowell' (point mass + J2, RK4, default) or 'paper' (mean secular
 + Appendix A long- and short-periodic terms). Details in ``orbit_plant.core``.
