@@ -57,6 +57,14 @@ def target_rows(times):
     return orbit_rows('target', times, core.coast_reference(TARGET, times) if len(times) > 1 else [TARGET])
 
 
+def orbit_records(kind: str) -> dict:
+    """The servicer's and the target's recorded states of a bad run of ``kind`` ({} for 'empty')."""
+    if kind == 'empty':
+        return {}
+    times, states = TRAJECTORIES[kind]
+    return {'/servicer/orbit_state': orbit_rows('servicer', times, states), '/target/orbit_state': target_rows(times)}
+
+
 def write_params(run_dir: Path, scenario: str, nodes) -> dict:
     document = yaml.safe_load((REPO / 'scenarios' / f'{scenario}.yaml').read_text())
     (run_dir / 'params').mkdir(parents=True, exist_ok=True)
@@ -113,11 +121,7 @@ def test_guarded_keeps_what_was_computed_and_names_the_error(capsys):
 def test_orbit_plant_figures(tmp_path, kind):
     from orbit_plant.figures import compute
     write_params(tmp_path, 'orbit-coast', ['orbit_plant'])
-    records = {}
-    if kind != 'empty':
-        times, states = TRAJECTORIES[kind]
-        records = {'/servicer/orbit_state': orbit_rows('servicer', times, states),
-                   '/target/orbit_state': target_rows(times)}
+    records = orbit_records(kind)
     figures = strict_json(compute(tmp_path, records))
     if kind == 'empty':
         assert figures['missing'] == {'orbit states': 'no /<name>/orbit_state rows were recorded'}
@@ -141,16 +145,13 @@ def test_rendezvous_figures(tmp_path, kind):
     on the bad trajectory."""
     from nmpc_guidance.figures import compute
     write_params(tmp_path, 'rendezvous-best', ['guidance'])
-    records = {}
+    records = orbit_records(kind)
     if kind != 'empty':
-        times, states = TRAJECTORIES[kind]
-        last = float(times[-1])
+        last = float(TRAJECTORIES[kind][0][-1])
         burns = [(t, (10.0, -5.0, 1.0)) for t in np.linspace(0.0, max(last - 40.0, 0.0), 5) + 10.0]
-        records = {'/servicer/orbit_state': orbit_rows('servicer', times, states),
-                   '/target/orbit_state': target_rows(times),
-                   '/servicer/impulse_command': command_rows(burns),
-                   '/guidance/status': status_rows([(b[0] - 1.0, k + 1, 'final' if k == 3 else 'tracking')
-                                                    for k, b in enumerate(burns)])}
+        records.update({'/servicer/impulse_command': command_rows(burns),
+                        '/guidance/status': status_rows([(b[0] - 1.0, k + 1, 'final' if k == 3 else 'tracking')
+                                                         for k, b in enumerate(burns)])})
     figures = strict_json(compute(tmp_path, records))
     assert figures['reference_delta_v_mps'] > 0          # the reference is rebuilt from the params alone
     if kind == 'empty':
@@ -165,13 +166,10 @@ def test_rendezvous_figures(tmp_path, kind):
 def test_mission_figures(tmp_path, kind):
     from gnc_mission.figures import compute
     write_params(tmp_path, 'mission', ['guidance'])
-    records = {}
+    records = orbit_records(kind)
     if kind != 'empty':
-        times, states = TRAJECTORIES[kind]
-        records = {'/servicer/orbit_state': orbit_rows('servicer', times, states),
-                   '/target/orbit_state': target_rows(times),
-                   '/servicer/applied_burn': command_rows([(20.0, (1e6, 0.0, 0.0))]),
-                   '/guidance/status': status_rows([(float(times[-1]), 5, 'match')])}
+        records.update({'/servicer/applied_burn': command_rows([(20.0, (1e6, 0.0, 0.0))]),
+                        '/guidance/status': status_rows([(float(TRAJECTORIES[kind][0][-1]), 5, 'match')])})
     figures = strict_json(compute(tmp_path, records))
     assert figures['missing']['design'] and figures['completed'] is False
     if kind == 'empty':
