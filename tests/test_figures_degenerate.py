@@ -139,11 +139,22 @@ def test_orbit_plant_figures(tmp_path, kind):
                                                          'left out'}
 
 
+@pytest.fixture(scope='module')
+def rendezvous_reference(tmp_path_factory):
+    """The rendezvous-best reference, designed once from its params (the same for every case; ~8 s)."""
+    from nmpc_guidance.figures import reference_from_params
+    run_dir = tmp_path_factory.mktemp('reference')
+    write_params(run_dir, 'rendezvous-best', ['guidance'])
+    return reference_from_params(run_dir)
+
+
 @pytest.mark.parametrize('kind', ['empty'] + list(TRAJECTORIES))
-def test_rendezvous_figures(tmp_path, kind):
+def test_rendezvous_figures(tmp_path, kind, rendezvous_reference, monkeypatch):
     """Statuses and commands say the rendezvous completed (all 5 impulses), so every figure is tried
     on the bad trajectory."""
+    from nmpc_guidance import figures as module
     from nmpc_guidance.figures import compute
+    monkeypatch.setattr(module, 'reference_from_params', lambda run_dir: rendezvous_reference)
     write_params(tmp_path, 'rendezvous-best', ['guidance'])
     records = orbit_records(kind)
     if kind != 'empty':
