@@ -20,6 +20,7 @@ import yaml
 
 from gnc_ros2cli import interface, param, service, values
 from gnc_ros2cli.errors import CliError
+from gnc_sim.lockstep import STRUCTURAL
 from test_ros2cli import LineReader, popen_ros2, ros2, ros2_executable, stop
 
 REPO = Path(__file__).resolve().parent.parent
@@ -203,10 +204,10 @@ def test_param_describe_prints_the_node_descriptors(graph):
     assert result.stdout == (
         'Parameter name: inertia_kgm2\n  Type: double\n'
         f"  Description: {PLANT_DESCRIPTIONS['inertia_kgm2']}\n"
-        '  Constraints:\n    Read only: true\n'
+        f'  Constraints:\n    Additional constraints: {STRUCTURAL}\n'
         'Parameter name: seed\n  Type: integer\n'
         f"  Description: {PLANT_DESCRIPTIONS['seed']}\n"
-        '  Constraints:\n    Read only: true\n')
+        f'  Constraints:\n    Additional constraints: {STRUCTURAL}\n')
 
 
 @pytest.mark.ros
@@ -228,17 +229,14 @@ def test_param_dump_prints_every_value_as_a_parameter_file(graph):
 def test_param_set_reports_the_node_answer(graph):
     refused = ros2(graph, 'param', 'set', 'plant', 'inertia_kgm2', '0.5')
     assert refused.returncode == 1 and refused.stdout == ''
-    assert refused.stderr == ('Setting parameter failed: Trying to set a read-only parameter: '
-                              'inertia_kgm2.\n')
+    assert refused.stderr == ("Setting parameter failed: parameter 'inertia_kgm2' is "
+                              f'{STRUCTURAL}\n')
     after = ros2(graph, 'param', 'get', 'plant', 'inertia_kgm2', '--hide-type')
     assert after.stdout == '0.004\n'          # the node kept its value
-    # use_sim_time is rclpy's own, writable parameter: set it to the value it has.
-    accepted = ros2(graph, 'param', 'set', 'plant', 'use_sim_time', 'false')
-    assert (accepted.returncode, accepted.stdout) == (0, 'Set parameter successful\n'), \
-        accepted.stderr
-    wrong_type = ros2(graph, 'param', 'set', 'plant', 'use_sim_time', 'maybe')
-    assert wrong_type.returncode == 1
-    assert wrong_type.stderr.startswith('Setting parameter failed: ')
+    # use_sim_time is rclpy's own parameter: the plant refuses it as structural as well.
+    sim_time = ros2(graph, 'param', 'set', 'plant', 'use_sim_time', 'false')
+    assert (sim_time.returncode, sim_time.stderr) == (
+        1, f"Setting parameter failed: parameter 'use_sim_time' is {STRUCTURAL}\n")
 
 
 @pytest.mark.ros

@@ -22,6 +22,11 @@ Bad input: parameters are validated at start-up (exit 2 naming the parameter: no
 non-symmetric inertia, a non-positive dipole moment (zero field), an unknown law, ...). A state
 with NaN/inf rates, field or quaternion, or a zero field, gets a zero-dipole command (logged);
 a state older than one already answered is ignored (logged); an exact repeat is ignored.
+
+Live parameters (``ros2 param set detumble_ctrl gain_scale 0.8``): the law, its gain and the
+coil limits (``LIVE_PARAMETERS``), validated by ``controller_config`` as at start-up and applied
+from the next control sample (``gnc_sim.live_params``; the B-dot memory is kept). The inertia,
+orbit, control period and inputs are structural.
 """
 
 from __future__ import annotations
@@ -34,6 +39,7 @@ from rclpy.node import Node
 from gnc_core.detumble import sampled
 from gnc_sim import attitude_params as params
 from gnc_sim import lockstep
+from gnc_sim.live_params import LiveParameters
 
 from . import core
 
@@ -80,6 +86,8 @@ class DetumbleController(Node):
     """Magnetorquer detumbling law; one command per control instant, stamped with its state."""
 
     DEFAULT_NAME = 'detumble_ctrl'
+    LIVE_PARAMETERS = ('law', 'gain_nms', 'gain_scale', 'gain_xi', 'gain_xi_deg', 'mean_field_t',
+                       'max_dipole_am2', 'saturation')
 
     def __init__(self, **kwargs) -> None:
         super().__init__(self.DEFAULT_NAME, **kwargs)
@@ -89,6 +97,7 @@ class DetumbleController(Node):
         self.design = self.config['design']
         self.period_ns = self.config['control_period_ns']
         self.law = core.sampled_law(self.design)
+        self.live = LiveParameters(self, controller_config, self._apply_config)
         self._received_ns: int | None = None     # stamp of the newest state received
         self.sensor_inputs = self.config['inputs'] == 'sensors'
         self._parts: dict[int, dict] = {}        # stamp -> the inputs received for it so far
@@ -114,7 +123,19 @@ class DetumbleController(Node):
             f'{self.period_ns / lockstep.NS_PER_S} s (0 = every state); inputs '
             f'{self.config["inputs"]}')
 
+    def _apply_config(self, config: dict, _changes, _t_ns: int) -> None:
+        """A live change: the new design from this sample on, the B-dot memory kept."""
+        previous = self.law.previous
+        self.config, self.design = config, config['design']
+        self.law = core.sampled_law(self.design)
+        self.law.previous = previous
+        d = self.design
+        self.get_logger().info(
+            f'detumble controller: law {d.law}, k_omega = {d.gain_nms:.9e} N m s = '
+            f'{d.gain_scale:.6g} x k_omega_bar; coils {d.max_dipole_am2} A m^2 ({d.saturation})')
+
     def _on_tick(self, t_ns: int) -> bool:
+        self.live.at(t_ns)
         return self._received_ns is not None and self._received_ns >= t_ns
 
     def _on_state(self, msg) -> None:
@@ -151,6 +172,7 @@ class DetumbleController(Node):
         self._on_sample(stamp, header_stamp, np.array(omega), np.array(field), quaternion)
 
     def _on_sample(self, stamp: int, header_stamp, omega, field, quaternion) -> None:
+        self.live.at(stamp)
         self._received_ns = stamp
         pending = self.participant.pending_ns
         problem = core.check_state(omega, field, quaternion)

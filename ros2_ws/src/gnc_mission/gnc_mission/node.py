@@ -17,6 +17,10 @@ Inputs:
 Bad input: a state in another frame than 'body' or with NaN rates is rejected (logged, counted) and
 treated as still tumbling; an out-of-order state is ignored (logged). Parameters are validated at
 start-up (exit 2 naming the parameter).
+
+Live parameters (``ros2 param set mission_manager dwell_s 200.0``): ``rate_threshold_radps`` and
+``dwell_s``, validated by ``manager_config`` and applied from the next tick
+(``gnc_sim.live_params``; a dwell already begun keeps its start).
 """
 
 from __future__ import annotations
@@ -26,6 +30,7 @@ import math
 from rclpy.node import Node
 
 from gnc_sim import lockstep
+from gnc_sim.live_params import LiveParameters
 
 from gnc_mission import phases
 
@@ -36,21 +41,30 @@ ATTITUDE_FRAME = 'body'
 RATE_HISTORY = 10_000    # ticks of |omega| kept to stamp guidance-caused changes (a status arrives within a few)
 
 
+def manager_config(node) -> tuple[float, float]:
+    """Declare (on a Node) or read (OfflineParameters) and validate (rate threshold [rad/s],
+    dwell [s]); ParameterError names a bad one."""
+    threshold = lockstep.number('rate_threshold_radps', lockstep.declare(
+        node, 'rate_threshold_radps', 1e-3, 'Detumbled when the body rate |omega| stays below this '
+        '[rad/s] for dwell_s'), strictly_above=0.0)
+    dwell = lockstep.number('dwell_s', lockstep.declare(
+        node, 'dwell_s', 300.0, 'Sim time |omega| must stay below rate_threshold_radps before the '
+        'rendezvous phase begins [s]'), minimum=0.0)
+    return threshold, dwell
+
+
 class MissionManager(Node):
     """Publishes the mission phase; decides detumble -> rendezvous on the tick it happens."""
 
     DEFAULT_NAME = 'mission_manager'
+    LIVE_PARAMETERS = ('rate_threshold_radps', 'dwell_s')
 
     def __init__(self, **kwargs) -> None:
         super().__init__(self.DEFAULT_NAME, **kwargs)
         from gnc_msgs.msg import AttitudeState, GuidanceStatus, MissionPhase
-        threshold = lockstep.number('rate_threshold_radps', lockstep.declare(
-            self, 'rate_threshold_radps', 1e-3, 'Detumbled when the body rate |omega| stays below this '
-            '[rad/s] for dwell_s'), strictly_above=0.0)
-        dwell = lockstep.number('dwell_s', lockstep.declare(
-            self, 'dwell_s', 300.0, 'Sim time |omega| must stay below rate_threshold_radps before the '
-            'rendezvous phase begins [s]'), minimum=0.0)
+        threshold, dwell = manager_config(self)
         self.machine = phases.PhaseMachine(threshold, dwell)
+        self.live = LiveParameters(self, manager_config, self._apply_config)
         self.counts = {'rejected_state': 0, 'old_state': 0}
         self._rates: dict[int, float] = {}       # stamp -> |omega| received, not yet used by a tick
         self._used: dict[int, float] = {}        # stamp -> |omega| of the recent ticks (for guidance's reports)
@@ -65,13 +79,20 @@ class MissionManager(Node):
                                f'{dwell:g} s; hold after the velocity-matching impulse')
 
     # --- ticks ------------------------------------------------------------------------------------
+    def _apply_config(self, config: tuple[float, float], _changes, _t_ns: int) -> None:
+        """A live change: the machine's threshold and dwell from this tick on."""
+        fresh = phases.PhaseMachine(*config)
+        self.machine.rate_threshold, self.machine.dwell_ns = fresh.rate_threshold, fresh.dwell_ns
+
     def _on_tick(self, t_ns: int) -> bool:
+        self.live.at(t_ns)
         return self._use_state(t_ns)
 
     def _use_state(self, t_ns: int) -> bool:
         """Decide on the state stamped t_ns if it is here (True: the tick is done)."""
         if t_ns not in self._rates:
             return False
+        self.live.at(t_ns)
         rate = self._rates.pop(t_ns)
         self._rates = {t: r for t, r in self._rates.items() if t > t_ns}
         self._used[t_ns] = rate

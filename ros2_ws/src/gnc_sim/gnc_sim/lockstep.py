@@ -77,17 +77,50 @@ class ParameterError(ValueError):
         super().__init__(f"parameter '{parameter}': {problem}")
 
 
+STRUCTURAL = 'structural: set it in the scenario and restart'
+LIVE = 'live: ros2 param set applies it from the next tick (validated as at start-up)'
+
+
 def declare(node: Node, name: str, default: Any, description: str) -> Any:
-    """Declare a read-only parameter with a description; returns its value (None if unset).
+    """Declare a parameter with a description; returns its value (None if unset).
 
     Typing is dynamic so that ``end_s:=60`` works as well as ``60.0``; the caller validates.
+    A running node refuses ``ros2 param set`` of it as structural (STRUCTURAL) unless the
+    node's class lists it in ``LIVE_PARAMETERS`` (``gnc_sim.live_params``): the descriptor's
+    additional constraints say which.
     """
     from rcl_interfaces.msg import ParameterDescriptor
+    live = name in getattr(node, 'LIVE_PARAMETERS', ())
     descriptor = ParameterDescriptor(description=description, dynamic_typing=True,
-                                     read_only=True)
+                                     additional_constraints=LIVE if live else STRUCTURAL)
+    if isinstance(node, Node):
+        _guard_structural(node)
     value = node.declare_parameter(name, default, descriptor).value
     is_array = isinstance(value, tuple) or type(value).__name__ == 'array'   # array.array('d')
     return list(value) if is_array else value
+
+
+def _guard_structural(node: Node) -> None:
+    """Once per node: refuse setting any declared parameter its class does not list as live
+    (``gnc_sim.live_params`` validates and schedules the live ones). rclpy calls the callback
+    for declarations too: a name not declared yet passes."""
+    if getattr(node, '_gnc_structural_guard', False):
+        return
+    node._gnc_structural_guard = True
+    from rcl_interfaces.msg import SetParametersResult
+    live = frozenset(getattr(node, 'LIVE_PARAMETERS', ()))
+
+    def refuse_structural(parameters) -> SetParametersResult:
+        for parameter in parameters:
+            if node.has_parameter(parameter.name) and parameter.name not in live:
+                node.get_logger().warn(
+                    f"refused setting parameter '{parameter.name}' to {parameter.value!r}: "
+                    f'{STRUCTURAL}')
+                return SetParametersResult(successful=False,
+                                           reason=f"parameter '{parameter.name}' is {STRUCTURAL}")
+        return SetParametersResult(successful=True)
+
+    node.add_on_set_parameters_callback(refuse_structural)
 
 
 def number(name: str, value: Any, minimum: float | None = None,

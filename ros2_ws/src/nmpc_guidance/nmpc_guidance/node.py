@@ -27,6 +27,7 @@ Parameters (all read-only; units in each description): see ``guidance_config``.
 
 from __future__ import annotations
 
+import dataclasses
 import json
 import time
 
@@ -38,6 +39,7 @@ from gnc_core.guidance.prediction import MODELS, ProcessModel
 from gnc_core.guidance.reference import DEFAULT_FLOOR_ALTITUDE_M, ReferenceRefused, SmoothReference
 from gnc_core.orbit.constants import CONSTANT_SETS, constants_by_name
 from gnc_sim import lockstep
+from gnc_sim.live_params import LiveParameters
 from gnc_sim.lockstep import ParameterError
 
 from nmpc_guidance import core, mission
@@ -264,6 +266,12 @@ class NmpcGuidanceNode(Node):
     decides (``nmpc_guidance.mission.MissionGuidance``), commands."""
 
     DEFAULT_NAME = 'guidance'
+    # Live (ros2 param set, gnc_sim.live_params): the GA settings and the weights, used from the
+    # next decision on; everything else (model, reference, burn, bounds, seed, ...) is structural.
+    LIVE_PARAMETERS = ('ga.horizon.population', 'ga.horizon.generations', 'ga.final.population',
+                       'ga.final.generations', 'ga.crossover_rate', 'ga.mutation_base',
+                       'ga.stall_generations', 'polish', 'weights.tracking.Q', 'weights.tracking.R',
+                       'weights.final.Q', 'weights.final.R', 'weights.final.H')
 
     def __init__(self, **kwargs) -> None:
         super().__init__(self.DEFAULT_NAME, **kwargs)
@@ -329,6 +337,17 @@ class NmpcGuidanceNode(Node):
         self._timer = self.create_timer(TIMEOUT_POLL_S, self._check_timeout,
                                         clock=Clock(clock_type=ClockType.STEADY_TIME))
         self.participant = lockstep.LockstepParticipant(self, self._on_tick)
+        self.live = LiveParameters(self, guidance_config, self._apply_config)
+
+    def _apply_config(self, configs, _changes, _t_ns: int) -> None:
+        """A live change: the GA settings and weights of ``guidance_config`` from this tick on."""
+        new = configs[0]
+        config = dataclasses.replace(
+            self.config, horizon_ga=new.horizon_ga, final_ga=new.final_ga, polish=new.polish,
+            tracking_weights=new.tracking_weights, final_weights=new.final_weights)
+        self.config = self.mission.config = config
+        if self.mission.plan is not None:
+            self.mission.plan.config = config
 
     @property
     def plan(self) -> core.GuidancePlan | None:
@@ -354,6 +373,7 @@ class NmpcGuidanceNode(Node):
 
     # --- ticks --------------------------------------------------------------------------------------
     def _on_tick(self, t_ns: int) -> bool:
+        self.live.at(t_ns)
         if self._parked_ns is not None:        # paced/fast mode only: the clock did not wait
             self._timeout(self._parked_ns, 'the next tick came first (the clock is not waiting for guidance)')
         if not self.mission.due_ns(t_ns):

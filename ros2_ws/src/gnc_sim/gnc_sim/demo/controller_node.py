@@ -5,6 +5,9 @@ Answers every gnc_msgs/AttitudeState on /demo/attitude_state with a gnc_msgs/Dip
 clipped to +-``dipole_limit_am2``. As a lockstep participant it acknowledges tick t once it has
 answered the state stamped t; a tick whose state has not arrived yet is parked and acknowledged
 from the state's callback.
+
+Live parameters (``ros2 param set controller gain 0.0002``): ``gain`` and ``dipole_limit_am2``,
+validated by ``controller_params`` and applied from the next tick (``gnc_sim.live_params``).
 """
 
 from __future__ import annotations
@@ -13,6 +16,7 @@ from rclpy.node import Node
 
 from gnc_sim import lockstep
 from gnc_sim.demo import dynamics
+from gnc_sim.live_params import LiveParameters
 
 STATE_TOPIC = '/demo/attitude_state'
 COMMAND_TOPIC = '/demo/dipole_command'
@@ -34,11 +38,13 @@ class DemoController(Node):
     """Rate-damping magnetorquer law; one command per state, stamped with the state's time."""
 
     DEFAULT_NAME = 'controller'
+    LIVE_PARAMETERS = ('gain', 'dipole_limit_am2')
 
     def __init__(self, **kwargs) -> None:
         super().__init__(self.DEFAULT_NAME, **kwargs)
         from gnc_msgs.msg import AttitudeState, DipoleCommand
         self.params = controller_params(self)
+        self.live = LiveParameters(self, controller_params, self._apply_params)
         self._answered_ns: int | None = None     # stamp of the newest state answered
         self._command = DipoleCommand()
         self._command.header.frame_id = 'body'
@@ -47,13 +53,18 @@ class DemoController(Node):
         self.create_subscription(AttitudeState, STATE_TOPIC, self._on_state, lockstep.DATA_QOS)
         self.participant = lockstep.LockstepParticipant(self, self._on_tick)
 
+    def _apply_params(self, params: dynamics.ControllerParams, _changes, _t_ns: int) -> None:
+        self.params = params
+
     def _on_tick(self, t_ns: int) -> bool:
+        self.live.at(t_ns)
         return self._answered_ns is not None and self._answered_ns >= t_ns
 
     def _on_state(self, msg) -> None:
         stamp = lockstep.stamp_to_ns(msg.header.stamp)
         if self._answered_ns is not None and stamp <= self._answered_ns:
             return                                  # a repeat (transient-local replay)
+        self.live.at(stamp)
         w, b = msg.angular_velocity_body_radps, msg.magnetic_field_body_t
         dipole, saturated = dynamics.rate_damping_dipole(
             (w.x, w.y, w.z), (b.x, b.y, b.z), self.params.gain, self.params.dipole_limit_am2)
