@@ -120,7 +120,8 @@ def check_bag_against_csvs(run_dir: Path, reader) -> None:
     """Every message of the reproducible bag: decoded it is its CSV row, its log time is its
     stamp; the counts of metadata.yaml / the summary are the messages in the file."""
     topics, messages = reader(run_dir / 'bag')
-    assert set(topics) == {'/clock', *DATA}
+    assert set(topics) == {'/clock', '/parameter_changes', *DATA}   # no live change: empty
+    assert topics['/parameter_changes'][:2] == ('rcl_interfaces/msg/ParameterEvent', 0)
     for topic, type_name in DATA.items():
         rows = read_csv(run_dir / (topic.lstrip('/').replace('/', '__') + '.csv'))
         mine = [m for m in messages if m[0] == topic]
@@ -200,7 +201,9 @@ def test_bag_recorded_narrows_to_the_record_list(tmp_path):
     assert result.ok, result.results.get('failure')
     main, _ = read_rosbags(result.run_dir / 'bag')
     wall, wall_messages = read_rosbags(result.run_dir / 'wall' / 'bag')
-    assert set(main) == {'/demo/attitude_state'} and set(wall) == {'/demo/dipole_command'}
+    # and the live parameter changes (none here), the one topic bagged beside the record list
+    assert set(main) == {'/demo/attitude_state', '/parameter_changes'}
+    assert set(wall) == {'/demo/dipole_command'} and main['/parameter_changes'][1] == 0
     assert main['/demo/attitude_state'][1] == TICKS == wall['/demo/dipole_command'][1]
     assert [m[3] for m in wall_messages] == read_csv(result.run_dir / 'wall' / 'demo__dipole_command.csv')
 

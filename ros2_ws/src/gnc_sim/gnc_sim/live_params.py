@@ -247,14 +247,19 @@ def main(argv: list[str] | None = None) -> int:
         prog='python -m gnc_sim.live_params',
         description="Print the scenario sections (each node's parameter_schedule) that replay "
                     "the parameter changes recorded in a run's bag")
-    parser.add_argument('run', help='a run folder (its bag/) or a bag folder')
+    parser.add_argument('run', help='a run folder (its bag/, and wall/bag/ where /parameter_changes '
+                                    'joined late) or a bag folder')
     args = parser.parse_args(argv)
     path = Path(args.run)
-    bag_dir = path / 'bag' if (path / 'bag' / 'metadata.yaml').exists() else path
-    if not (bag_dir / 'metadata.yaml').exists():
+    bags = [b for b in (path, path / 'bag', path / 'wall' / 'bag') if (b / 'metadata.yaml').exists()]
+    if not bags:
         print(f'error: no bag in {path} (no metadata.yaml)', file=sys.stderr)
         return 1
-    sys.stdout.write(schedule_text(recorded_changes(bag_dir)))
+    changes: dict[str, list[Change]] = {}
+    for bag_dir in bags:
+        for node, found in recorded_changes(bag_dir).items():
+            changes[node] = sorted(changes.get(node, []) + found, key=lambda c: c.at_ns)
+    sys.stdout.write(schedule_text(changes))
     return 0
 
 

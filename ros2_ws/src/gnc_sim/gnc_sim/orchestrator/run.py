@@ -24,6 +24,7 @@ from pathlib import Path
 from typing import Any, Iterator, TextIO
 
 from gnc_sim.domain import DomainLease, acquire_domain
+from gnc_sim.param_schedule import CHANGES_TOPIC
 
 from . import results as results_mod
 from . import rundir, supervise
@@ -361,12 +362,15 @@ class _Run:
 
     def _discover(self, recorder: Recorder, pending: dict, late: bool = False) -> bool:
         """``bag: all``: subscribe to every topic of the graph not taken yet; True if any was new.
-        (Each is subscribed once its publishers are seen, so the bag has their offered QoS.)"""
-        if self.spec.bag != 'all':
+        (Each is subscribed once its publishers are seen, so the bag has their offered QoS.)
+        ``bag: recorded``: the live parameter changes (``/parameter_changes``) only."""
+        if self.spec.bag == 'none':
             return False
         new = False
         for topic, type_name in recorder.graph_topics():
             if topic in recorder.routes or topic in pending:
+                continue
+            if self.spec.bag != 'all' and topic != CHANGES_TOPIC:
                 continue
             publishers = recorder.publishers(topic)
             durable = bool(publishers) and all(d for _, d in publishers)
