@@ -222,8 +222,10 @@ def recorded_changes(bag_dir: str | Path) -> dict[str, list[Change]]:
     found: dict[str, list[Change]] = {}
     with Reader(Path(bag_dir)) as reader:
         connections = [c for c in reader.connections if c.topic == CHANGES_TOPIC]
+        if not connections:                 # (rosbags reads every topic for an empty filter)
+            return found
         for _connection, _log_ns, data in reader.messages(connections=connections):
-            event = deserialize_message(data, ParameterEvent)
+            event = deserialize_message(bytes(data), ParameterEvent)
             at_ns = lockstep.stamp_to_ns(event.stamp)
             found.setdefault(event.node.lstrip('/'), []).extend(
                 Change(at_ns, p.name, plain(parameter_value_to_python(p.value)))
