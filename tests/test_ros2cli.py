@@ -317,7 +317,7 @@ def test_run_of_an_unknown_executable_lists_the_package_executables(test_package
 # Commands outside the subset, help ----------------------------------------------------------
 
 @pytest.mark.parametrize('argv, name', [
-    (['bag', 'record', '-a'], 'ros2 bag'),
+    (['bag', 'record', '-a'], 'ros2 bag record'),
     (['param', 'load', '/plant', 'params.yaml'], 'ros2 param load'),
     (['service', 'find', 'std_srvs/srv/Trigger'], 'ros2 service find'),
     (['interface', 'proto', 'std_msgs/msg/String'], 'ros2 interface proto'),
@@ -333,7 +333,7 @@ def test_commands_outside_the_subset_exit_2_with_a_hint(argv, name):
 def test_help_lists_the_subset():
     top = ros2(dict(os.environ), '--help')
     assert top.returncode == 0
-    for command in ('interface', 'node', 'param', 'run', 'service', 'topic'):
+    for command in ('bag', 'interface', 'node', 'param', 'run', 'service', 'topic'):
         assert re.search(rf'^  {command} ', top.stdout, re.MULTILINE), top.stdout
     echo = ros2(dict(os.environ), 'topic', 'echo', '--help')
     assert echo.returncode == 0

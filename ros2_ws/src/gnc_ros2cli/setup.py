@@ -14,7 +14,7 @@ setup(
     zip_safe=True,
     maintainer='GNC simulation developers',
     maintainer_email='gnc-sim@example.com',
-    description='A subset of the ros2 command line (run, topic list/echo/hz/info/pub, node list, service list/type/call, param list/get/set/dump/describe, interface list/show) for machines without ros2cli. Never installed over a real ros2.',
+    description='A subset of the ros2 command line (run, topic list/echo/hz/info/pub, node list, service list/type/call, param list/get/set/dump/describe, interface list/show, bag info/play) for machines without ros2cli. Never installed over a real ros2.',
     license='Apache-2.0',
     entry_points={
         'console_scripts': [

@@ -1,8 +1,8 @@
 """``ros2``: the subset of the ros2 command line this workspace provides where ros2cli is absent.
 
 Same syntax and output as the real commands for ``run``, ``topic list|echo|hz|info|pub``,
-``node list``, ``service list|type|call``, ``param list|get|set|dump|describe`` and
-``interface list|show``; any other real command or verb exits 2 with a hint to install ros2cli.
+``node list``, ``service list|type|call``, ``param list|get|set|dump|describe``,
+``interface list|show`` and ``bag info|play``; any other real command or verb exits 2 with a hint to install ros2cli.
 """
 
 from __future__ import annotations
@@ -12,7 +12,7 @@ import os
 import sys
 import textwrap
 
-from gnc_ros2cli import interface, node, param, pub, run, service, topic
+from gnc_ros2cli import bag, interface, node, param, pub, run, service, topic
 from gnc_ros2cli.errors import (EXIT_INTERRUPTED, EXIT_USAGE, INSTALL_HINT, CliError, Stopped,
                                 not_available)
 
@@ -24,10 +24,16 @@ REAL_VERBS = {'topic': ['bw', 'delay', 'echo', 'find', 'hz', 'info', 'list', 'pu
               'node': ['info', 'list'],
               'service': ['call', 'echo', 'find', 'info', 'list', 'type'],
               'param': ['delete', 'describe', 'dump', 'get', 'list', 'load', 'set'],
-              'interface': ['list', 'package', 'packages', 'proto', 'show']}
+              'interface': ['list', 'package', 'packages', 'proto', 'show'],
+              'bag': ['convert', 'info', 'list', 'play', 'record', 'reindex']}
 
 # command -> (help, {verb: (help, add_arguments, main)}) ; 'run' has no verbs.
 VERBS = {
+    'bag': ('Various rosbag related sub-commands', {
+        'info': ('Print information about a bag to the screen', bag.add_info_arguments,
+                 bag.info_main),
+        'play': ('Play back ROS data from a bag', bag.add_play_arguments, bag.play_main),
+    }),
     'topic': ('Various topic related sub-commands', {
         'echo': ('Output messages from a topic', topic.add_echo_arguments, topic.echo_main),
         'hz': ('Print the average receiving rate to screen', topic.add_hz_arguments,
