@@ -266,3 +266,58 @@ def test_a_malformed_entry_is_refused_naming_it(entry, problem):
     with pytest.raises(ps.ScheduleError, match=r'^parameter_schedule\[4\]: ') as caught:
         ps.parse_entry(entry, 4)
     assert problem in str(caught.value)
+
+
+# Every node with live parameters: its start-up rules refuse, its structural ones refuse ------
+
+NODES = [  # (package, executable, node, accepted, invalid + its message, structural)
+    ('detumble_ctrl', 'detumble_ctrl', 'detumble_ctrl', ('gain_scale', '0.8'),
+     ('gain_scale', '0.0', "parameter 'gain_scale': must be > 0.0, got 0.0"),
+     ('inertia_kgm2', '[0.3, 0.3, 0.3]')),
+    ('gnc_mission', 'mission_manager', 'mission_manager', ('dwell_s', '200.0'),
+     ('rate_threshold_radps', '-1.0', "parameter 'rate_threshold_radps': must be > 0.0, got -1.0"),
+     ('participant_name', 'x')),
+    ('nmpc_guidance', 'nmpc_guidance', 'guidance', ('ga.final.population', '50'),
+     ('ga.final.population', '0', "parameter 'ga.final.population': must be >= 2, got 0"),
+     ('process_model', 'first_order')),
+]
+
+
+@pytest.mark.ros
+@pytest.mark.parametrize('package, executable, node, accepted, invalid, structural', NODES,
+                         ids=[n[2] for n in NODES])
+def test_each_live_node_checks_a_set_with_its_start_up_rules(
+        tmp_path, ros_env, package, executable, node, accepted, invalid, structural):
+    """A node on its own (no clock: nothing is applied): the CLI's answers and the values."""
+    from test_ros2cli import ros2_executable, stop
+    log = tmp_path / 'node.log'
+    with open(log, 'w') as out:
+        proc = subprocess.Popen([ros2_executable(), 'run', package, executable, '--ros-args',
+                                 '-p', 'use_sim_time:=true'], env=ros_env, stdout=out,
+                                stderr=subprocess.STDOUT)
+    try:
+        before = None
+        deadline = time.monotonic() + 90
+        while before is None or before.returncode != 0:
+            assert time.monotonic() < deadline and proc.poll() is None, log.read_text()
+            before = ros2(ros_env, 'param', 'get', node, invalid[0], '--hide-type', timeout=60)
+        refused = ros2(ros_env, 'param', 'set', node, invalid[0], invalid[1], timeout=60)
+        assert (refused.returncode, refused.stderr) == (
+            1, f'Setting parameter failed: {invalid[2]}\n'), refused.stderr
+        kept = ros2(ros_env, 'param', 'get', node, invalid[0], '--hide-type', timeout=60)
+        assert kept.stdout == before.stdout
+        fixed = ros2(ros_env, 'param', 'set', node, structural[0], structural[1], timeout=60)
+        assert fixed.stderr == (f"Setting parameter failed: parameter '{structural[0]}' is "
+                                'structural: set it in the scenario and restart\n')
+        ok = ros2(ros_env, 'param', 'set', node, *accepted, timeout=60)
+        assert (ok.returncode, ok.stdout) == (0, 'Set parameter successful\n'), ok.stderr
+        described = ros2(ros_env, 'param', 'describe', node, accepted[0], structural[0],
+                         timeout=60)
+        assert described.stdout.count('Additional constraints: live: ') == 1
+        assert described.stdout.count('Additional constraints: structural: ') == 1
+        assert proc.poll() is None, log.read_text()
+    finally:
+        stop(proc)
+    text = log.read_text()
+    assert f'refused setting {invalid[0]} = ' in text and '[refused parameter sets: 1 so far]' in text
+    assert f'accepted {accepted[0]} = {accepted[1]}: applied from the first tick' in text
