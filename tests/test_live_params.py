@@ -14,7 +14,6 @@ from __future__ import annotations
 import json
 import subprocess
 import sys
-import threading
 import time
 from pathlib import Path
 
@@ -24,6 +23,7 @@ import yaml
 from gnc_sim import param_schedule as ps
 from gnc_sim.demo.dynamics import rate_damping_dipole
 from test_ros2cli import ros2
+from test_simulation_interfaces import _Lines
 
 REPO = Path(__file__).resolve().parent.parent
 STEP_NS = 100_000_000             # the demo's clock step (0.1 s)
@@ -31,27 +31,6 @@ K = 5                             # ticks 0..K-1 stepped before the change: it a
 OLD_GAIN, NEW_GAIN = 1.0e-4, 0.0002    # the demo's gain, the one set live
 LIMIT = 0.5                             # the demo's dipole_limit_am2
 END_S = 2.0
-
-
-class _Lines:
-    """The stderr lines of a run, read in a thread."""
-
-    def __init__(self, pipe) -> None:
-        self.lines: list[str] = []
-        threading.Thread(target=self._read, args=(pipe,), daemon=True).start()
-
-    def _read(self, pipe) -> None:
-        for line in pipe:
-            self.lines.append(line.rstrip('\n'))
-
-    def wait_for(self, text: str, timeout_s: float) -> str:
-        deadline = time.monotonic() + timeout_s
-        while time.monotonic() < deadline:
-            found = [line for line in self.lines if text in line]
-            if found:
-                return found[0]
-            time.sleep(0.05)
-        raise AssertionError(f'no line with {text!r} within {timeout_s} s: {self.lines[-20:]}')
 
 
 def run_args(out: Path, *extra: str) -> list[str]:

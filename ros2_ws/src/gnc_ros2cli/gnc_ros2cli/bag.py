@@ -22,6 +22,7 @@ import time
 from pathlib import Path
 
 from gnc_ros2cli.errors import CliError
+from gnc_ros2cli.graph import non_negative_float
 from gnc_ros2cli.topic import positive_float
 
 NS_PER_S = 1_000_000_000
@@ -37,16 +38,6 @@ def add_info_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument('bag_path', help='Bag to open (the folder with metadata.yaml)')
     parser.add_argument('-t', '--topic-name', action='store_true',
                         help='Only display topic names.')
-
-
-def non_negative_float(text: str) -> float:
-    try:
-        value = float(text)
-    except ValueError:
-        value = -1.0
-    if not value >= 0.0:
-        raise argparse.ArgumentTypeError('value must be a non-negative number')
-    return value
 
 
 def add_play_arguments(parser: argparse.ArgumentParser) -> None:
