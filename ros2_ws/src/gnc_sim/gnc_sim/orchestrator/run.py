@@ -289,8 +289,9 @@ class _Run:
         resume = recorder.node.create_client(Trigger, RESUME_SERVICE)
         last_new = time.monotonic()
         while True:
+            taken = len(recorder.routes)
             self._resolve_topics(recorder, pending)
-            if self._discover(recorder, pending):
+            if self._discover(recorder, pending) or len(recorder.routes) != taken:
                 last_new = time.monotonic()
             missing = self._not_ready(recorder, pending)
             if not resume.service_is_ready():
@@ -380,8 +381,9 @@ class _Run:
         return new
 
     def _settled(self, last_new: float) -> bool:
-        """``bag: all``: no new topic for BAG_SETTLE_S (the nodes' topics are all known)."""
-        return self.spec.bag != 'all' or time.monotonic() - last_new >= BAG_SETTLE_S
+        """No new topic for BAG_SETTLE_S (the nodes' topics are all known: with ``bag:
+        recorded`` /parameter_changes, which the nodes create with their other topics)."""
+        return self.spec.bag == 'none' or time.monotonic() - last_new >= BAG_SETTLE_S
 
     def _not_ready(self, recorder: Recorder, pending: dict) -> list[tuple[str, str]]:
         """(culprit, what) still missing before the clock may start; empty when ready.
