@@ -33,21 +33,22 @@ LIMIT = 0.5                             # the demo's dipole_limit_am2
 END_S = 2.0
 
 
-def run_args(out: Path, *extra: str) -> list[str]:
-    return [sys.executable, '-m', 'gnc_sim.orchestrator', 'run', 'demo', '--out', str(out),
-            '--no-progress', '--set', f'sim_clock.end_s={END_S}', *extra]
+def run_args(out: Path, *extra: str, scenario: str = 'demo', end_s: float = END_S) -> list[str]:
+    return [sys.executable, '-m', 'gnc_sim.orchestrator', 'run', scenario, '--out', str(out),
+            '--no-progress', '--set', f'sim_clock.end_s={end_s}', *extra]
 
 
-def run_plain(env, out: Path, *extra: str) -> dict:
-    done = subprocess.run(run_args(out, *extra), env=env, cwd=REPO, capture_output=True,
+def run_plain(env, out: Path, *extra: str, **where) -> dict:
+    done = subprocess.run(run_args(out, *extra, **where), env=env, cwd=REPO, capture_output=True,
                           text=True, timeout=300)
     assert done.returncode == 0, done.stderr[-3000:]
     return json.loads((out / 'results.json').read_text())
 
 
-def live_run(env, out: Path, refusals: bool = False) -> dict:
-    """A paused demo run: K steps, (refused sets,) the gain set, resumed; the CLI's answers."""
-    proc = subprocess.Popen(run_args(out, '--paused'), env=env, cwd=REPO,
+def live_run(env, out: Path, refusals: bool = False, node: str = 'controller',
+             sets: tuple[tuple[str, str], ...] = (('gain', str(NEW_GAIN)),), **where) -> dict:
+    """A paused run: K steps, (refused sets,) ``sets`` on ``node``, resumed; the CLI's answers."""
+    proc = subprocess.Popen(run_args(out, '--paused', **where), env=env, cwd=REPO,
                             stderr=subprocess.PIPE, stdout=subprocess.DEVNULL, text=True)
     lines = _Lines(proc.stderr)
     answers = {}
@@ -67,8 +68,9 @@ def live_run(env, out: Path, refusals: bool = False) -> dict:
             answers['gain_kept'] = ros2(shell, 'param', 'get', 'controller', 'gain', timeout=60)
             answers['inertia_kept'] = ros2(shell, 'param', 'get', 'plant', 'inertia_kgm2',
                                            timeout=60)
-        answers['set'] = ros2(shell, 'param', 'set', 'controller', 'gain', str(NEW_GAIN),
-                              timeout=60)
+        for name, value in sets:
+            answers[f'set {name}'] = ros2(shell, 'param', 'set', node, name, value, timeout=60)
+        answers['set'] = answers[f'set {sets[0][0]}']
         resumed = ros2(shell, 'service', 'call', '/clock/resume', 'std_srvs/srv/Trigger', '{}',
                        timeout=60)
         assert resumed.returncode == 0, resumed.stderr
@@ -78,6 +80,14 @@ def live_run(env, out: Path, refusals: bool = False) -> dict:
             proc.kill()
             proc.wait()
     return answers
+
+
+def schedule_of(env, run: Path) -> list[str]:
+    """The ``parameter_schedule`` entries ``python -m gnc_sim.live_params RUN`` prints, by node."""
+    printed = subprocess.run([sys.executable, '-m', 'gnc_sim.live_params', str(run)], env=env,
+                             capture_output=True, text=True, timeout=60)
+    assert printed.returncode == 0, printed.stderr
+    return yaml.safe_load(printed.stdout)
 
 
 def rows(run: Path, name: str) -> list[dict[str, str]]:
@@ -106,20 +116,19 @@ def bag_messages(run: Path) -> dict[str, list[tuple[int, bytes]]]:
 
 @pytest.fixture(scope='module')
 def runs(ros_domain_factory, tmp_path_factory):
-    """Two live runs, the rerun from the first one's recorded schedule, and a run without."""
+    """Two live runs, the rerun from the first one's recorded schedule (also --in-process), and a
+    run without."""
     import os
     root = tmp_path_factory.mktemp('live')
     with ros_domain_factory() as lease:
         env = lease.env(dict(os.environ))
         first = live_run(env, root / 'live1', refusals=True)
         live_run(env, root / 'live2')
-        printed = subprocess.run([sys.executable, '-m', 'gnc_sim.live_params',
-                                  str(root / 'live1')], env=env, capture_output=True, text=True,
-                                 timeout=60)
-        assert printed.returncode == 0, printed.stderr
-        schedule = yaml.safe_load(printed.stdout)
+        schedule = schedule_of(env, root / 'live1')
         entries = schedule['controller']['ros__parameters'][ps.SCHEDULE_PARAMETER]
         run_plain(env, root / 'replay', '--set',
+                  f'controller.{ps.SCHEDULE_PARAMETER}={json.dumps(entries)}')
+        run_plain(env, root / 'replay-in-process', '--in-process', '--set',
                   f'controller.{ps.SCHEDULE_PARAMETER}={json.dumps(entries)}')
         run_plain(env, root / 'plain')
     return root, first, schedule
@@ -181,6 +190,10 @@ def test_two_live_runs_and_the_rerun_give_identical_numbers(runs):
         assert bag_messages(reference) == bag_messages(root / other), other
     log = (root / 'replay' / 'logs' / 'controller.log').read_text()
     assert 'parameters changed at t=0.500000000 s (parameter_schedule[0]): gain: 0.0001 -> 0.0002' in log
+    # --in-process: the same numbers (its bag's bytes differ: no DDS payload padding in-process)
+    for csv_file in ('demo__dipole_command.csv', 'demo__attitude_state.csv'):
+        assert (reference / csv_file).read_bytes() == \
+            (root / 'replay-in-process' / csv_file).read_bytes(), csv_file
 
 
 @pytest.mark.ros
@@ -300,3 +313,34 @@ def test_each_live_node_checks_a_set_with_its_start_up_rules(
     text = log.read_text()
     assert f'refused setting {invalid[0]} = ' in text and '[refused parameter sets: 1 so far]' in text
     assert f'accepted {accepted[0]} = {accepted[1]}: applied from the first tick' in text
+
+
+@pytest.mark.ros
+def test_a_live_change_of_the_detumble_controller_applies_at_the_tick_and_replays(
+        tmp_path, ros_env):
+    """Case B cut to 2 s (0.2 s ticks): gain_scale and max_dipole_am2 set while paused after K
+    ticks; the commands change from tick K on (the B-dot memory and the plant untouched), and
+    the rerun from the recorded schedule gives the same CSVs."""
+    where = dict(scenario='detumble-b', end_s=2.0)
+    sets = (('gain_scale', '0.5'), ('max_dipole_am2', '1.0'))
+    answers = live_run(ros_env, tmp_path / 'live', node='detumble_ctrl', sets=sets, **where)
+    for name, _ in sets:
+        assert answers[f'set {name}'].returncode == 0, answers[f'set {name}'].stderr
+    schedule = schedule_of(ros_env, tmp_path / 'live')
+    entries = schedule['detumble_ctrl']['ros__parameters'][ps.SCHEDULE_PARAMETER]
+    assert entries == ['1.0 gain_scale 0.5', '1.0 max_dipole_am2 1.0']
+    run_plain(ros_env, tmp_path / 'replay', '--set',
+              f'detumble_ctrl.{ps.SCHEDULE_PARAMETER}={json.dumps(entries)}', **where)
+    run_plain(ros_env, tmp_path / 'plain', **where)
+    for csv_file in ('attitude__dipole_command.csv', 'attitude__state.csv'):
+        assert (tmp_path / 'live' / csv_file).read_bytes() == \
+            (tmp_path / 'replay' / csv_file).read_bytes(), csv_file
+    live = rows(tmp_path / 'live', 'attitude__dipole_command.csv')
+    plain = rows(tmp_path / 'plain', 'attitude__dipole_command.csv')
+    assert len(live) == len(plain) == 11
+    for row_live, row_plain in zip(live, plain):
+        assert (row_live == row_plain) == (stamp_ns(row_live) < 1_000_000_000), row_live
+    assert all(abs(float(r[f'dipole_body_am2.{a}'])) <= 1.0 for r in live[K:] for a in 'xyz')
+    log = (tmp_path / 'live' / 'logs' / 'detumble_ctrl.log').read_text()
+    assert ('parameters changed at t=1.000000000 s (ros2 param set): gain_scale: 1.0 -> 0.5, '
+            'max_dipole_am2: 2.0 -> 1.0') in log
