@@ -24,6 +24,7 @@ from pathlib import Path
 from typing import Any, Iterator, TextIO
 
 from gnc_sim.domain import DomainLease, acquire_domain
+from gnc_sim.param_schedule import CHANGES_TOPIC
 
 from . import results as results_mod
 from . import rundir, supervise
@@ -289,8 +290,9 @@ class _Run:
         resume = recorder.node.create_client(Trigger, RESUME_SERVICE)
         last_new = time.monotonic()
         while True:
+            taken = len(recorder.routes)
             self._resolve_topics(recorder, pending)
-            if self._discover(recorder, pending):
+            if self._discover(recorder, pending) or len(recorder.routes) != taken:
                 last_new = time.monotonic()
             missing = self._not_ready(recorder, pending)
             if not resume.service_is_ready():
@@ -362,12 +364,15 @@ class _Run:
 
     def _discover(self, recorder: Recorder, pending: dict, late: bool = False) -> bool:
         """``bag: all``: subscribe to every topic of the graph not taken yet; True if any was new.
-        (Each is subscribed once its publishers are seen, so the bag has their offered QoS.)"""
-        if self.spec.bag != 'all':
+        (Each is subscribed once its publishers are seen, so the bag has their offered QoS.)
+        ``bag: recorded``: the live parameter changes (``/parameter_changes``) only."""
+        if self.spec.bag == 'none':
             return False
         new = False
         for topic, type_name in recorder.graph_topics():
             if topic in recorder.routes or topic in pending:
+                continue
+            if self.spec.bag != 'all' and topic != CHANGES_TOPIC:
                 continue
             publishers = recorder.publishers(topic)
             durable = bool(publishers) and all(d for _, d in publishers)
@@ -377,8 +382,9 @@ class _Run:
         return new
 
     def _settled(self, last_new: float) -> bool:
-        """``bag: all``: no new topic for BAG_SETTLE_S (the nodes' topics are all known)."""
-        return self.spec.bag != 'all' or time.monotonic() - last_new >= BAG_SETTLE_S
+        """No new topic for BAG_SETTLE_S (the nodes' topics are all known: with ``bag:
+        recorded`` /parameter_changes, which the nodes create with their other topics)."""
+        return self.spec.bag == 'none' or time.monotonic() - last_new >= BAG_SETTLE_S
 
     def _not_ready(self, recorder: Recorder, pending: dict) -> list[tuple[str, str]]:
         """(culprit, what) still missing before the clock may start; empty when ready.
