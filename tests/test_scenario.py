@@ -61,16 +61,24 @@ def test_node_params_get_use_sim_time_and_the_seed(tmp_path):
     params = spec.node_params('plant')
     assert params['use_sim_time'] is True and params['seed'] == 42
     assert params['inertia_kgm2'] == 0.002
-    assert spec.node_params('recorder') == {'use_sim_time': True, 'seed': 42}
+    assert spec.node_params('recorder') == {'use_sim_time': True}   # the recorder takes no seed
+    assert 'seed' not in spec.node_params('sim_clock')               # nor the clock: it is not given one
     assert spec.document['scenario']['seed'] == 42
     assert 'seed' not in load_scenario(write(tmp_path, VALID)).node_params('plant')
 
 
-def test_the_wildcard_section_applies_to_every_node(tmp_path):
+def test_the_wildcard_section_applies_to_every_node_that_declares_the_name(tmp_path):
     spec = load_scenario(write(tmp_path, mutated(
-        lambda d: d.update({'/**': {'ros__parameters': {'shared': 3}}}))))
-    assert spec.node_params('controller')['shared'] == 3
+        lambda d: d.update({'/**': {'ros__parameters': {'fault_slowdown_s': 0.001}}}))))
+    assert spec.node_params('controller')['fault_slowdown_s'] == 0.001
+    assert spec.node_params('recorder')['fault_slowdown_s'] == 0.001
     assert spec.node_params('plant')['inertia_kgm2'] == 0.002
+    assert 'fault_slowdown_s' not in spec.node_params('sim_clock')   # the clock does not declare it
+    with pytest.raises(ScenarioError) as info:
+        load_scenario(write(tmp_path, mutated(
+            lambda d: d.update({'/**': {'ros__parameters': {'fault_slowdown': 0.001}}}))))
+    assert str(info.value) == ("/**.ros__parameters.fault_slowdown: unknown parameter 'fault_slowdown': "
+                               "no node of the scenario declares it; did you mean 'fault_slowdown_s'?")
 
 
 def _drop(*keys):
@@ -106,13 +114,15 @@ BAD = [
      "scenario.nodes.plant.executable: package 'gnc_sim' has no executable 'no_such_exe'"),
     (_set({'package': 'gnc_sim', 'executable': 'x', 'args': []}, 'scenario', 'nodes', 'plant'),
      'scenario.nodes.plant.args: unknown key'),
-    (_set({'ros__parameters': {}}, 'plnt'), 'plnt: section for an undeclared node'),
+    (_set({'ros__parameters': {}}, 'plnt'), "plnt: section for an undeclared node (did you mean 'plant'?"),
     (_set({'gain': 1.0}, 'controller'), 'controller.gain: unknown key'),
+    (_set({'ros__parameter': {}}, 'controller'),
+     "controller.ros__parameter: unknown key (did you mean 'ros__parameters'? allowed: ros__parameters)"),
     (_set('sixty', 'sim_clock', 'ros__parameters', 'end_s'),
      'sim_clock.ros__parameters.end_s: must be a number'),
     (_set('fast!', 'sim_clock', 'ros__parameters', 'mode'),
-     'sim_clock.ros__parameters.mode: must be one of lockstep, paced, fast'),
-    (_drop('sim_clock', 'ros__parameters', 'end_s'), 'sim_clock.ros__parameters.end_s: missing'),
+     "sim_clock.ros__parameters.mode: unknown mode 'fast!' (one of: lockstep, paced, fast)"),
+    (_drop('sim_clock', 'ros__parameters', 'end_s'), 'sim_clock.ros__parameters.end_s: is required'),
     (_set(-1.0, 'sim_clock', 'ros__parameters', 'end_s'),
      'sim_clock.ros__parameters.end_s: must be > start_s'),
     (_set(['plant', 'ctrl', 'recorder'], 'sim_clock', 'ros__parameters', 'participants'),
@@ -129,7 +139,7 @@ BAD = [
     (_set([{'topic': '/a', 'type': 'nope'}], 'scenario', 'record'), 'scenario.record[0].type'),
     (_set('no_such_module:f', 'scenario', 'figures'),
      "scenario.figures: cannot import module 'no_such_module'"),
-    (_set(['x'], 'scenario', 'recrod'), 'scenario.recrod: unknown key'),
+    (_set(['x'], 'scenario', 'recrod'), "scenario.recrod: unknown key (did you mean 'record'?"),
     (_set('1', 'scenario', 'seed'), 'scenario.seed: must be an integer'),
     (_set({'package': 'gnc_sim', 'executable': 'demo_plant'}, 'scenario', 'nodes', 'recorder'),
      "scenario.nodes.recorder: 'recorder' is reserved"),
@@ -216,13 +226,15 @@ def test_the_cli_refuses_an_out_folder_that_is_in_use(tmp_path):
 
 def test_set_overrides_nested_parameters_and_reads_values_as_yaml(tmp_path):
     path = write(tmp_path, VALID)
-    spec = load_scenario(path, overrides=['plant.inertia_kgm2=0.004', 'plant.gains.final.H=[1.0, 2.0]',
-                                          'controller.mode=bdot', 'sim_clock.end_s=2.0'])
+    spec = load_scenario(path, overrides=['plant.inertia_kgm2=0.004', 'plant.initial_rate_radps=6e-1',
+                                          'controller.gain=2', 'sim_clock.end_s=2.0'])
     params = spec.node_params('plant')
-    assert params['inertia_kgm2'] == 0.004 and params['gains'] == {'final': {'H': [1.0, 2.0]}}
+    assert params['inertia_kgm2'] == 0.004 and params['initial_rate_radps'] == 0.6
     assert params['field_body_t'] == [1.0e-5, 0.0, 0.0]          # untouched keys stay
-    assert spec.node_params('controller')['mode'] == 'bdot'
+    assert spec.node_params('controller')['gain'] == 2
     assert spec.clock.end_s == 2.0 and spec.clock.ticks == 21
+    nested = load_scenario('mission', overrides=['guidance.weights.final.H=[1000.0, 1000.0, 1000.0, 1.0, 1.0, 1.0]'])
+    assert nested.node_params('guidance')['weights']['final']['H'] == [1000.0, 1000.0, 1000.0, 1.0, 1.0, 1.0]
     assert spec.document['plant']['ros__parameters']['inertia_kgm2'] == 0.004   # kept in scenario.yaml as run
     assert yaml.safe_load(path.read_text()) == VALID                            # the file is not changed
 

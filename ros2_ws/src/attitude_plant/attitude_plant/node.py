@@ -82,6 +82,13 @@ COMMAND_TOPIC = '/attitude/dipole_command'
 APPLIED_TOPIC = '/attitude/applied_dipole'
 
 
+def declare_parameters(node) -> dict:
+    """Every parameter the node declares (its own and the lockstep participant's), validated:
+    what ``python -m gnc_sim.orchestrator check`` runs offline (docs/architecture.md)."""
+    lockstep.participant_parameters(node)
+    return plant_config(node)
+
+
 class AttitudePlant(Node):
     """Publishes the attitude state each tick; applies dipole commands (zero-order hold)."""
 

@@ -76,6 +76,13 @@ def controller_config(node) -> dict:
     return dict(design=d, inertia=inertia, orbit=orbit, control_period_ns=period_ns, inputs=inputs)
 
 
+def declare_parameters(node) -> dict:
+    """Every parameter the node declares (its own and the lockstep participant's), validated:
+    what ``python -m gnc_sim.orchestrator check`` runs offline (docs/architecture.md)."""
+    lockstep.participant_parameters(node)
+    return controller_config(node)
+
+
 class DetumbleController(Node):
     """Magnetorquer detumbling law; one command per control instant, stamped with its state."""
 

@@ -36,6 +36,24 @@ ATTITUDE_FRAME = 'body'
 RATE_HISTORY = 10_000    # ticks of |omega| kept to stamp guidance-caused changes (a status arrives within a few)
 
 
+def manager_parameters(node) -> tuple[float, float]:
+    """The mission manager's parameters (ParameterError names a bad one): threshold, dwell."""
+    threshold = lockstep.number('rate_threshold_radps', lockstep.declare(
+        node, 'rate_threshold_radps', 1e-3, 'Detumbled when the body rate |omega| stays below this '
+        '[rad/s] for dwell_s'), strictly_above=0.0)
+    dwell = lockstep.number('dwell_s', lockstep.declare(
+        node, 'dwell_s', 300.0, 'Sim time |omega| must stay below rate_threshold_radps before the '
+        'rendezvous phase begins [s]'), minimum=0.0)
+    return threshold, dwell
+
+
+def declare_parameters(node) -> tuple[float, float]:
+    """Every parameter the node declares (its own and the lockstep participant's), validated:
+    what ``python -m gnc_sim.orchestrator check`` runs offline (docs/architecture.md)."""
+    lockstep.participant_parameters(node)
+    return manager_parameters(node)
+
+
 class MissionManager(Node):
     """Publishes the mission phase; decides detumble -> rendezvous on the tick it happens."""
 
@@ -44,12 +62,7 @@ class MissionManager(Node):
     def __init__(self, **kwargs) -> None:
         super().__init__(self.DEFAULT_NAME, **kwargs)
         from gnc_msgs.msg import AttitudeState, GuidanceStatus, MissionPhase
-        threshold = lockstep.number('rate_threshold_radps', lockstep.declare(
-            self, 'rate_threshold_radps', 1e-3, 'Detumbled when the body rate |omega| stays below this '
-            '[rad/s] for dwell_s'), strictly_above=0.0)
-        dwell = lockstep.number('dwell_s', lockstep.declare(
-            self, 'dwell_s', 300.0, 'Sim time |omega| must stay below rate_threshold_radps before the '
-            'rendezvous phase begins [s]'), minimum=0.0)
+        threshold, dwell = manager_parameters(self)
         self.machine = phases.PhaseMachine(threshold, dwell)
         self.counts = {'rejected_state': 0, 'old_state': 0}
         self._rates: dict[int, float] = {}       # stamp -> |omega| received, not yet used by a tick

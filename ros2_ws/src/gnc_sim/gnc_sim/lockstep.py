@@ -27,6 +27,7 @@ from __future__ import annotations
 import os
 import sys
 import time
+from dataclasses import dataclass
 from typing import Any, Callable, Iterable
 
 from rclpy.node import Node
@@ -75,6 +76,30 @@ class ParameterError(ValueError):
     def __init__(self, parameter: str, problem: str) -> None:
         self.parameter = parameter
         super().__init__(f"parameter '{parameter}': {problem}")
+
+
+class UnknownParameterError(ParameterError):
+    """A parameter override (``-p name:=value``, a params file) the node never declared: rclpy
+    would ignore it and the default would be used; the node refuses it instead."""
+
+    def __init__(self, parameter: str, message: str) -> None:
+        ValueError.__init__(self, message)
+        self.parameter = parameter
+
+
+def refuse_undeclared(node: Node, executable: str | None = None) -> None:
+    """Raise UnknownParameterError for the first parameter override ``node`` did not declare.
+
+    Call once the node has declared everything (``run_node`` and the orchestrator's in-process
+    host do, after construction). The message names the nearest declared name.
+    """
+    from gnc_sim.offline_params import unknown_parameter
+    declared = set(node._parameters)
+    unknown = sorted(set(node._parameter_overrides) - declared)
+    if unknown:
+        executable = executable or os.path.basename(sys.argv[0] or '') or type(node).__name__
+        raise UnknownParameterError(unknown[0], unknown_parameter(
+            unknown[0], node.get_name(), executable, declared))
 
 
 def declare(node: Node, name: str, default: Any, description: str) -> Any:
@@ -194,28 +219,12 @@ class LockstepParticipant:
         from rosgraph_msgs.msg import Clock
         self.node = node
         self.on_tick = on_tick
-        declared = declare(node, 'participant_name', node.get_name(),
-                           'Name this node acknowledges ticks under (as listed in the sim '
-                           "clock's participants)")
-        self.name = name or declared
-        if not isinstance(self.name, str) or not self.name:
-            raise ParameterError('participant_name', f'must be a non-empty string, got '
-                                                     f'{self.name!r}')
-        self.period_ns = _period_ns(declare(
-            node, clock_core.PERIOD_PARAMETER, 0.0,
-            'Lockstep: this node works on (and the clock waits for it at) the ticks at '
-            't = k * period only, and the first tick [s]; 0 = every tick; > 0 must be a whole '
-            "multiple of the clock's step_s"))
-        self.fault_slowdown_s = number('fault_slowdown_s', declare(
-            node, 'fault_slowdown_s', 0.0,
-            'Fault injection: wall seconds to sleep before each acknowledgement [s]'),
-            minimum=0.0)
-        self.fault_stall_at_ns = _fault_time_ns('fault_stall_at_s', declare(
-            node, 'fault_stall_at_s', -1.0,
-            'Fault injection: stop acknowledging from this sim time on [s]; negative = off'))
-        self.fault_crash_at_ns = _fault_time_ns('fault_crash_at_s', declare(
-            node, 'fault_crash_at_s', -1.0,
-            'Fault injection: exit with code 7 at this sim time [s]; negative = off'))
+        settings = participant_parameters(node)
+        self.name = name or settings.name
+        self.period_ns = settings.period_ns
+        self.fault_slowdown_s = settings.fault_slowdown_s
+        self.fault_stall_at_ns = settings.fault_stall_at_ns
+        self.fault_crash_at_ns = settings.fault_crash_at_ns
         self.last_tick_ns: int | None = None   # newest tick passed to on_tick
         self.pending_ns: int | None = None     # that tick, while not yet acknowledged
         self.acked_ns: int | None = None       # newest tick acknowledged
@@ -312,6 +321,46 @@ class LockstepParticipant:
         self.pending_ns = None
 
 
+@dataclass(frozen=True)
+class ParticipantParameters:
+    """The parameters every lockstep participant declares (``participant_parameters``)."""
+
+    name: str
+    period_ns: int
+    fault_slowdown_s: float
+    fault_stall_at_ns: int | None
+    fault_crash_at_ns: int | None
+
+
+def participant_parameters(node) -> ParticipantParameters:
+    """Declare and validate a participant's own parameters (ParameterError names a bad one).
+
+    Called by ``LockstepParticipant``, and on ``gnc_sim.offline_params.OfflineParameters`` by a
+    node module's ``declare_parameters`` (the scenario check).
+    """
+    name = declare(node, 'participant_name', node.get_name(),
+                   'Name this node acknowledges ticks under (as listed in the sim '
+                   "clock's participants)")
+    if not isinstance(name, str) or not name:
+        raise ParameterError('participant_name', f'must be a non-empty string, got {name!r}')
+    period_ns = _period_ns(declare(
+        node, clock_core.PERIOD_PARAMETER, 0.0,
+        'Lockstep: this node works on (and the clock waits for it at) the ticks at '
+        't = k * period only, and the first tick [s]; 0 = every tick; > 0 must be a whole '
+        "multiple of the clock's step_s"))
+    slowdown = number('fault_slowdown_s', declare(
+        node, 'fault_slowdown_s', 0.0,
+        'Fault injection: wall seconds to sleep before each acknowledgement [s]'),
+        minimum=0.0)
+    stall = _fault_time_ns('fault_stall_at_s', declare(
+        node, 'fault_stall_at_s', -1.0,
+        'Fault injection: stop acknowledging from this sim time on [s]; negative = off'))
+    crash = _fault_time_ns('fault_crash_at_s', declare(
+        node, 'fault_crash_at_s', -1.0,
+        'Fault injection: exit with code 7 at this sim time [s]; negative = off'))
+    return ParticipantParameters(name, period_ns, slowdown, stall, crash)
+
+
 def _period_ns(value: Any) -> int:
     """``lockstep_period_s`` -> integer ns (>= 0, whole ns); ParameterError if bad."""
     try:
@@ -372,7 +421,8 @@ def run_node(node_class: type, args: Iterable[str] | None = None,
     """``main`` of a node process: init, build ``node_class()``, spin, exit with its code.
 
     A ``ParameterError`` (or the clock's ``ConfigError``) at construction is printed as
-    ``<node>: error: parameter 'x': ...`` and exits 2.
+    ``<node>: error: parameter 'x': ...`` and exits 2; so is a parameter given (``-p``, a params
+    file) that the node does not declare (``refuse_undeclared``: rclpy alone would ignore it).
     """
     import rclpy
     rclpy.init(args=args)
@@ -381,6 +431,7 @@ def run_node(node_class: type, args: Iterable[str] | None = None,
     try:
         try:
             node = node_class()
+            refuse_undeclared(node)
         except ValueError as exc:
             if not hasattr(exc, 'parameter'):
                 raise

@@ -259,6 +259,35 @@ def online_designer(config: core.GuidanceConfig, params: dict):
     return design
 
 
+def node_parameters(node) -> tuple[core.GuidanceConfig, dict, mission.MissionSettings, float, dict]:
+    """Every parameter of the guidance node, validated: its config, the reference parameters, the
+    mission settings, the state timeout [s] and the spacecraft names (role -> name)."""
+    config, reference_params = guidance_config(node)
+    settings = mission_settings(node)
+    if 0 < settings.hold_period <= config.burn_duration:
+        raise ParameterError('hold.period_s', f'must be 0 (no hold) or longer than the burn '
+                             f'({config.burn_duration:g} s), got {settings.hold_period!r}')
+    state_timeout_s = lockstep.number('state_timeout_s', lockstep.declare(
+        node, 'state_timeout_s', 5.0, 'Wall time a decision tick waits for its servicer and target states '
+        'before falling back to the reference impulse [s]; keep it below the clock\'s ack_timeout_s'),
+        strictly_above=0.0)
+    names = {}
+    for role in ('servicer', 'target'):
+        names[role] = lockstep.string(f'{role}_name', lockstep.declare(
+            node, f'{role}_name', role, f'Spacecraft name of the {role} (topic /<name>/orbit_state)'))
+        if not names[role]:
+            raise ParameterError(f'{role}_name', 'must not be empty')
+    return config, reference_params, settings, state_timeout_s, names
+
+
+def declare_parameters(node) -> tuple:
+    """Every parameter the node declares (its own and the lockstep participant's), validated:
+    what ``python -m gnc_sim.orchestrator check`` runs offline (docs/architecture.md). (The
+    reference it designs or loads from them is the node's start-up work, not checked here.)"""
+    lockstep.participant_parameters(node)
+    return node_parameters(node)
+
+
 class NmpcGuidanceNode(Node):
     """Algorithm 1 on the sim clock, inside the mission: parks decision ticks until their states arrive,
     decides (``nmpc_guidance.mission.MissionGuidance``), commands."""
@@ -269,21 +298,7 @@ class NmpcGuidanceNode(Node):
         super().__init__(self.DEFAULT_NAME, **kwargs)
         from gnc_msgs.msg import GuidanceStatus, GuidanceTiming, ImpulseCommand, MissionPhase, OrbitState
         from rclpy.clock import Clock, ClockType
-        self.config, reference_params = guidance_config(self)
-        settings = mission_settings(self)
-        if 0 < settings.hold_period <= self.config.burn_duration:
-            raise ParameterError('hold.period_s', f'must be 0 (no hold) or longer than the burn '
-                                 f'({self.config.burn_duration:g} s), got {settings.hold_period!r}')
-        self.state_timeout_s = lockstep.number('state_timeout_s', lockstep.declare(
-            self, 'state_timeout_s', 5.0, 'Wall time a decision tick waits for its servicer and target states '
-            'before falling back to the reference impulse [s]; keep it below the clock\'s ack_timeout_s'),
-            strictly_above=0.0)
-        names = {}
-        for role in ('servicer', 'target'):
-            names[role] = lockstep.string(f'{role}_name', lockstep.declare(
-                self, f'{role}_name', role, f'Spacecraft name of the {role} (topic /<name>/orbit_state)'))
-            if not names[role]:
-                raise ParameterError(f'{role}_name', 'must not be empty')
+        self.config, reference_params, settings, self.state_timeout_s, names = node_parameters(self)
         self.names = names
         self.online = reference_params['source'] == 'online'
         if self.online:

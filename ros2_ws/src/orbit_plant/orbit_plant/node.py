@@ -164,6 +164,13 @@ def plant_config(node: Node) -> core.PlantConfig:
     return config
 
 
+def declare_parameters(node) -> core.PlantConfig:
+    """Every parameter the node declares (its own and the lockstep participant's), validated:
+    what ``python -m gnc_sim.orchestrator check`` runs offline (docs/architecture.md)."""
+    lockstep.participant_parameters(node)
+    return plant_config(node)
+
+
 class OrbitPlantNode(Node):
     """Publishes every spacecraft's osculating state each tick; flies scheduled finite burns."""
 

@@ -16,6 +16,8 @@ from dataclasses import dataclass, field
 
 import yaml
 
+from gnc_sim.orchestrator.scenario import load_yaml
+
 DEFAULT_SEED_NAME = 'default'     # the run's seed is the scenario's own (no --seed)
 _UNSAFE = re.compile(r'[^A-Za-z0-9._+=-]+')
 MAX_NAME = 80                     # longest folder name before a hash shortens it
@@ -70,7 +72,7 @@ class Sweep:
 
     @property
     def values(self) -> tuple:
-        return tuple(yaml.safe_load(t) for t in self.texts)
+        return tuple(load_yaml(t) for t in self.texts)
 
 
 def parse_sweep(text: str) -> Sweep:
@@ -84,7 +86,7 @@ def parse_sweep(text: str) -> Sweep:
         if not item:
             raise PlanError(f'--sweep {text!r}: an empty value')
         try:
-            yaml.safe_load(item)
+            load_yaml(item)
         except yaml.YAMLError:
             raise PlanError(f'--sweep {text!r}: value {item!r} is not valid YAML') from None
     if len(set(texts)) != len(texts):
@@ -105,7 +107,7 @@ class RunSpec:
         return list(fixed) + [f'{key}={text}' for key, text in self.swept]
 
     def swept_values(self) -> dict:
-        return {key: yaml.safe_load(text) for key, text in self.swept}
+        return {key: load_yaml(text) for key, text in self.swept}
 
     def combination(self) -> str:
         """The sweep value combination as one label ('guidance.process_model=paper'; '' without sweeps)."""

@@ -41,6 +41,14 @@ PARAMETERS = {
 }
 
 
+def declare_parameters(node) -> core.ClockConfig:
+    """Declare the clock's parameters and check them with the clock's arithmetic (ConfigError
+    names a bad one): the node's start-up, and ``check`` offline (docs/architecture.md)."""
+    values = {name: lockstep.declare(node, name, default, text)
+              for name, (default, text) in PARAMETERS.items()}
+    return core.config_from_parameters(values)
+
+
 def _steady() -> RclpyClock:
     return RclpyClock(clock_type=ClockType.STEADY_TIME)
 
@@ -84,9 +92,7 @@ class SimClock(Node):
 
     def __init__(self, **kwargs) -> None:
         super().__init__(self.DEFAULT_NAME, **kwargs)
-        values = {name: lockstep.declare(self, name, default, text)
-                  for name, (default, text) in PARAMETERS.items()}
-        self.config = core.config_from_parameters(values)
+        self.config = declare_parameters(self)
         self._own_time_source()
         self.core = core.ClockCore(self.config)
         self._exit_code: int | None = None

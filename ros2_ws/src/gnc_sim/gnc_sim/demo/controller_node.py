@@ -30,6 +30,13 @@ def controller_params(node: Node) -> dynamics.ControllerParams:
     return dynamics.ControllerParams(gain=gain, dipole_limit_am2=limit)
 
 
+def declare_parameters(node) -> dynamics.ControllerParams:
+    """Every parameter the node declares (its own and the lockstep participant's), validated:
+    what ``python -m gnc_sim.orchestrator check`` runs offline (docs/architecture.md)."""
+    lockstep.participant_parameters(node)
+    return controller_params(node)
+
+
 class DemoController(Node):
     """Rate-damping magnetorquer law; one command per state, stamped with the state's time."""
 

@@ -38,6 +38,13 @@ def plant_params(node: Node) -> dynamics.PlantParams:
                                 field_body_t=field, disturbance_torque_std_nm=std, seed=seed)
 
 
+def declare_parameters(node) -> dynamics.PlantParams:
+    """Every parameter the node declares (its own and the lockstep participant's), validated:
+    what ``python -m gnc_sim.orchestrator check`` runs offline (docs/architecture.md)."""
+    lockstep.participant_parameters(node)
+    return plant_params(node)
+
+
 class DemoPlant(Node):
     """Publishes the spinning body's state each tick; applies dipole commands (ZOH)."""
 

@@ -40,7 +40,8 @@ def parser() -> argparse.ArgumentParser:
     run.add_argument('--no-progress', action='store_true', help='no progress lines on stderr')
     _add_set_option(run)
     _add_foxglove_options(run)
-    check = verbs.add_parser('check', help='validate a scenario without starting anything')
+    check = verbs.add_parser('check', help='validate a scenario without starting anything: the file, '
+                             "and every node's own start-up validation of its parameters (offline)")
     check.add_argument('scenario', nargs='?', default=DEFAULT_SCENARIO)
     _add_set_option(check)
     check.add_argument('--in-process', action='store_true',
@@ -51,8 +52,9 @@ def parser() -> argparse.ArgumentParser:
 
 def _add_set_option(verb: argparse.ArgumentParser) -> None:
     verb.add_argument('--set', action='append', default=[], metavar='NODE.PARAM=VALUE',
-                      help="override a node parameter of the scenario (repeatable; VALUE is YAML, "
-                      "e.g. --set guidance.process_model=paper --set sim_clock.end_s=600)")
+                      help="override a node parameter of the scenario (repeatable; VALUE is YAML with "
+                      "YAML 1.2 numbers, e.g. --set guidance.process_model=paper --set sim_clock.end_s=6e2); "
+                      "a name the node does not declare is refused")
 
 
 def _add_foxglove_options(verb: argparse.ArgumentParser) -> None:

@@ -16,6 +16,8 @@ import traceback
 from pathlib import Path
 from typing import Iterator
 
+from gnc_sim.lockstep import refuse_undeclared
+
 from . import processes, rundir, supervise
 from .results import NodeRecord
 from .scenario import Scenario, node_class
@@ -82,6 +84,11 @@ class InProcessHost:
                         '--params-file', str(self.params[name])]
             try:
                 node = cls(cli_args=cli_args, context=self.context)
+                try:
+                    refuse_undeclared(node, spec.executable)   # as run_node does in a process
+                except ValueError:
+                    node.destroy_node()
+                    raise
             except SystemExit as exc:
                 return self._start_failed(name, f'exited with code {exc.code} at start-up')
             except Exception as exc:  # noqa: BLE001 - a node's bad parameter, reported

@@ -116,6 +116,8 @@ class Recorder:
         self._subscriptions = []
         self._status_subscription()
         self.participant = self._tick_source(lockstep)
+        from gnc_sim.lockstep import refuse_undeclared
+        refuse_undeclared(self.node, "the orchestrator's recorder")   # a typo in its section
 
     def _tick_source(self, lockstep: bool):
         on_tick = self._on_tick if self.live is None else self._on_tick_live

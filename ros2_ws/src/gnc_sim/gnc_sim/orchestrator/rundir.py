@@ -4,7 +4,7 @@ Layout (docs/results.md)::
 
     <run>/results.json          the outcome (written at the end, also on failure)
     <run>/scenario.yaml         the scenario as run (seed applied)
-    <run>/params/<node>.yaml    each node's params file (its own section, use_sim_time, seed)
+    <run>/params/<node>.yaml    each node's params file (its own section, the /** names it declares, use_sim_time, seed)
     <run>/<topic>.csv           one per recorded topic ('/demo/x' -> demo__x.csv)
     <run>/logs/<node>.log       each node's stdout and stderr
     <run>/logs/ros/             ROS_LOG_DIR of every node
@@ -19,9 +19,7 @@ import datetime as dt
 import os
 from pathlib import Path
 
-import yaml
-
-from .scenario import RECORDER_NAME, Scenario
+from .scenario import RECORDER_NAME, Scenario, dump_yaml, load_yaml
 
 
 PROFILES_ENV = 'FASTRTPS_DEFAULT_PROFILES_FILE'
@@ -82,15 +80,14 @@ def create(scenario: Scenario, out: Path) -> dict[str, Path]:
     (out / 'params').mkdir(parents=True, exist_ok=True)
     (out / 'logs' / 'ros').mkdir(parents=True, exist_ok=True)
     header = f'# Scenario {scenario.name!r} as run, from {scenario.path}\n'
-    (out / 'scenario.yaml').write_text(header + yaml.safe_dump(scenario.document,
-                                                               sort_keys=False))
+    (out / 'scenario.yaml').write_text(header + dump_yaml(scenario.document, sort_keys=False))
     if not os.environ.get(PROFILES_ENV):
         (out / 'fastdds.xml').write_text(FASTDDS_PROFILE)
     files = {}
     for name in [n.name for n in scenario.nodes] + [RECORDER_NAME]:
         path = params_path(out, name)
         document = {name: {'ros__parameters': scenario.node_params(name)}}
-        path.write_text(yaml.safe_dump(document, sort_keys=False))
+        path.write_text(dump_yaml(document, sort_keys=False))
         files[name] = path
     return files
 
@@ -108,7 +105,7 @@ def node_parameters(out: Path, node: str) -> dict:
     path = params_path(out, node)
     if not path.exists():
         return {}
-    document = yaml.safe_load(path.read_text()) or {}
+    document = load_yaml(path.read_text()) or {}
     section = document.get(node) or {}
     return section.get('ros__parameters') or {}
 

@@ -3,7 +3,9 @@
 A scenario file is a ROS 2 params-file YAML (node name -> ``ros__parameters``) plus one reserved
 top-level key ``scenario`` that declares the node graph (see docs/scenarios.md). Every problem is
 reported as a :class:`ScenarioError` whose message starts with the dotted key that is wrong, e.g.
-``scenario.nodes.plant.executable: missing``.
+``scenario.nodes.plant.executable: missing``. Each node's parameters are checked by the node's own
+start-up code run offline (its module's ``declare_parameters``), so a value it would refuse and a
+name it does not declare are refused here; numbers are read as YAML 1.2 numbers (``6e2``).
 """
 
 from __future__ import annotations
@@ -18,6 +20,8 @@ from pathlib import Path
 from typing import Any
 
 import yaml
+
+from gnc_sim.offline_params import flatten, nearest
 
 RESERVED_KEY = 'scenario'
 RECORDER_NAME = 'recorder'
@@ -62,6 +66,64 @@ class ScenarioError(ValueError):
     """A scenario file that cannot be run; the message names the key that is wrong."""
 
 
+# -- YAML with YAML 1.2 numbers ----------------------------------------------------------------
+# PyYAML resolves plain scalars by YAML 1.1, where 6e2 and 1.0e5 are strings (its floats need a
+# dot and a signed exponent), 0755 is octal and 1_000 an integer. Scenario files and --set values
+# are read with the YAML 1.2 core schema's numbers instead (as ROS's own params-file parser reads
+# 6e2: a double): integers [-+]?[0-9]+, 0o17, 0x1F; floats with an optional dot and exponent,
+# .inf, -.inf, .nan. YAML 1.1's timestamps are not resolved either (2025-01-01T00:00:00 is a
+# string, as in YAML 1.2 and for ROS). Booleans (also yes/no/on/off, which ROS's parser takes
+# too) and nulls are PyYAML's; other text stays a string.
+_INT_TAG = 'tag:yaml.org,2002:int'
+_FLOAT_TAG = 'tag:yaml.org,2002:float'
+_TIMESTAMP_TAG = 'tag:yaml.org,2002:timestamp'
+_YAML12_INT = re.compile(r'^(?:[-+]?[0-9]+|0o[0-7]+|0x[0-9a-fA-F]+)$')
+_YAML12_FLOAT = re.compile(r'^(?:[-+]?(?:\.[0-9]+|[0-9]+(?:\.[0-9]*)?)(?:[eE][-+]?[0-9]+)?'
+                           r'|[-+]?\.(?:inf|Inf|INF)|\.(?:nan|NaN|NAN))$')
+_NUMBER_START = list('-+0123456789.')
+
+
+def _yaml12_numbers(cls):
+    """``cls`` (a PyYAML loader or dumper class) with YAML 1.2 core-schema number resolution."""
+    cls.yaml_implicit_resolvers = {
+        first: [(tag, regexp) for tag, regexp in resolvers
+                if tag not in (_INT_TAG, _FLOAT_TAG, _TIMESTAMP_TAG)]
+        for first, resolvers in yaml.SafeLoader.yaml_implicit_resolvers.items()}
+    cls.add_implicit_resolver(_INT_TAG, _YAML12_INT, _NUMBER_START)      # before floats: 5 is an int
+    cls.add_implicit_resolver(_FLOAT_TAG, _YAML12_FLOAT, _NUMBER_START)
+    return cls
+
+
+@_yaml12_numbers
+class ScenarioLoader(yaml.SafeLoader):
+    """``yaml.SafeLoader`` with YAML 1.2 numbers (see above)."""
+
+    def construct_yaml_int(self, node):
+        text = self.construct_scalar(node)
+        if text.startswith(('0o', '0x')):
+            return int(text[2:], 8 if text[1] == 'o' else 16)
+        return int(text, 10)            # 0755 is 755, not octal
+
+
+ScenarioLoader.add_constructor(_INT_TAG, ScenarioLoader.construct_yaml_int)
+
+
+@_yaml12_numbers
+class ScenarioDumper(yaml.SafeDumper):
+    """``yaml.SafeDumper`` that quotes the strings ScenarioLoader would read as numbers ('6e2')."""
+
+
+def load_yaml(text: str) -> Any:
+    """YAML text -> data, numbers by YAML 1.2 (``6e2`` is 600.0); what scenario files, --set values
+    and the run folder's files are read with."""
+    return yaml.load(text, Loader=ScenarioLoader)   # noqa: S506 - a SafeLoader subclass
+
+
+def dump_yaml(data: Any, **kwargs) -> str:
+    """data -> YAML text that :func:`load_yaml` (and ROS's params-file parser) read back the same."""
+    return yaml.dump(data, Dumper=ScenarioDumper, **kwargs)
+
+
 @dataclass(frozen=True)
 class NodeSpec:
     """One node of the graph: started as ``<prefix>/lib/<package>/<executable>``."""
@@ -71,6 +133,9 @@ class NodeSpec:
     executable: str
     path: Path
     params: dict[str, Any]
+    # Every parameter name the node declares with these params (its module's declare_parameters run
+    # offline, plus rclpy's own); None: unknown (a node without that function).
+    declared: frozenset[str] | None = None
 
 
 @dataclass(frozen=True)
@@ -126,6 +191,7 @@ class Scenario:
     stall_timeout_s: float
     document: dict[str, Any] = field(repr=False)
     bag: str = 'all'
+    recorder_declared: frozenset[str] | None = None
 
     def node(self, name: str) -> NodeSpec:
         return next(n for n in self.nodes if n.name == name)
@@ -134,16 +200,31 @@ class Scenario:
         """The ``ros__parameters`` written to ``params/<name>.yaml``: the node's section plus
         ``use_sim_time: true``, ``seed`` if one is given, and for the clock ``start_paused: true``.
         """
+        declared = self.recorder_declared if name == RECORDER_NAME else self.node(name).declared
         params = dict(self.recorder_params if name == RECORDER_NAME else self.node(name).params)
         if name == self.clock.node:
             params['start_paused'] = True   # the orchestrator resumes it once recording is ready
         params['use_sim_time'] = True
         if self.seed is not None:
             params['seed'] = self.seed
-        return params
+        # A node gets only what it declares: the /** names it has and the seed if it takes one (its
+        # own section's names were all checked to be declared: an undeclared one is refused).
+        return params if declared is None else _only_declared(params, declared)
 
 
 WALL_DIR = 'wall'    # recorded topics of wall-clock quantities (RecordSpec.wall), apart from the reproducible ones
+
+
+def _only_declared(params: dict, declared: frozenset[str], prefix: str = '') -> dict:
+    out = {}
+    for key, value in params.items():
+        if isinstance(value, dict):
+            inner = _only_declared(value, declared, f'{prefix}{key}.')
+            if inner:
+                out[key] = inner
+        elif f'{prefix}{key}' in declared:
+            out[key] = value
+    return out
 
 
 def csv_name(topic: str) -> str:
@@ -187,12 +268,23 @@ def load_scenario(scenario: str | os.PathLike, seed: int | None = None,
         raise ScenarioError(f'--seed: must be an integer >= 0, got {seed!r}')
     if overrides:
         document = apply_overrides(document, overrides)
-    return validate(document, name=path.stem, path=path, seed=seed, in_process=in_process)
+    return validate(document, name=path.stem, path=path, seed=seed, in_process=in_process,
+                    set_by=_override_targets(overrides))
+
+
+def _override_targets(overrides) -> dict[tuple[str, str], str]:
+    """(node, dotted parameter) -> the --set text that set it (the last one wins)."""
+    targets = {}
+    for text in overrides or ():
+        target = str(text).partition('=')[0].strip()
+        node, _, dotted = target.partition('.')
+        targets[(node, dotted)] = str(text)
+    return targets
 
 
 def _read(path: Path) -> Any:
     try:
-        return yaml.safe_load(path.read_text())
+        return load_yaml(path.read_text())
     except yaml.YAMLError as exc:
         raise ScenarioError(f'{path}: not valid YAML: {_yaml_problem(exc)}') from None
     except OSError as exc:
@@ -235,9 +327,10 @@ def apply_overrides(document: Any, overrides: list[str] | tuple[str, ...]) -> di
     """A copy of a scenario document with ``NODE.PARAM=VALUE`` overrides applied (``--set``).
 
     PARAM may be dotted (``guidance.weights.final.H=[1000, 1000, 1000, 1, 1, 1]`` sets the nested
-    parameter ``weights.final.H`` of node ``guidance``). VALUE is read as YAML (``paper`` is a
-    string, ``2`` an integer, ``2.0`` a float, ``[1, 2]`` a list, ``true`` a boolean), then the
-    document is validated as a whole, so a bad value is reported like one in the file. The node
+    parameter ``weights.final.H`` of node ``guidance``). VALUE is read as YAML with YAML 1.2
+    numbers (``paper`` is a string, ``2`` an integer, ``2.0`` and ``6e2`` floats, ``[1, 2]`` a list,
+    ``true`` a boolean), then the document is validated as a whole, so a bad value is reported like
+    one in the file (and a parameter the node does not declare names the --set). The node
     must be declared in ``scenario.nodes`` (or be the ``recorder``). The overrides are kept in the
     run folder's scenario.yaml, so a run can be repeated from its folder alone.
     """
@@ -256,7 +349,7 @@ def apply_overrides(document: Any, overrides: list[str] | tuple[str, ...]) -> di
             raise ScenarioError(f"--set {text!r}: no node '{node}' in {RESERVED_KEY}.nodes "
                                 f"({', '.join(sorted(declared))})")
         try:
-            value = yaml.safe_load(raw) if raw.strip() else ''
+            value = load_yaml(raw) if raw.strip() else ''
         except yaml.YAMLError as exc:
             raise ScenarioError(f'--set {text!r}: value is not valid YAML: {_yaml_problem(exc)}') from None
         keys = dotted.split('.')
@@ -288,8 +381,14 @@ def _yaml_problem(exc: yaml.YAMLError) -> str:
 
 
 def validate(document: Any, name: str, path: Path, seed: int | None = None,
-             in_process: bool = False) -> Scenario:
-    """Check a parsed scenario document and resolve its executables (see load_scenario)."""
+             in_process: bool = False, set_by: dict[tuple[str, str], str] | None = None) -> Scenario:
+    """Check a parsed scenario document and resolve its executables (see load_scenario).
+
+    Each node's parameters are checked by the node's own code, offline (its module's
+    ``declare_parameters`` on ``gnc_sim.offline_params.OfflineParameters``, the clock's arithmetic
+    included), and a name the node does not declare is refused with the nearest one it does.
+    ``set_by``: (node, parameter) -> the --set text that gave it (named in an unknown-name error).
+    """
     if not isinstance(document, dict):
         raise ScenarioError(f'{path}: must be a mapping of node sections plus a '
                             f"'{RESERVED_KEY}' key, got {_type_name(document)}")
@@ -300,24 +399,27 @@ def validate(document: Any, name: str, path: Path, seed: int | None = None,
     sections = _sections(document, [n for n, _, _ in specs])
     nodes = tuple(_resolve_node(n, pkg, exe, sections.get(n, {}), in_process)
                   for n, pkg, exe in specs)
+    scenario_seed = _optional(head, 'seed', int, RESERVED_KEY, None)
+    if scenario_seed is not None and scenario_seed < 0:
+        raise ScenarioError(f'{RESERVED_KEY}.seed: must be >= 0, got {scenario_seed}')
+    effective_seed = seed if seed is not None else scenario_seed
+    nodes, recorder_declared = _check_node_parameters(document, nodes, sections, effective_seed,
+                                                      set_by or {})
     clock = _clock_spec(nodes, sections)
     record = _record_entries(head.get('record', []))
     bag = _bag_mode(head.get('bag', 'all'))
     figures = _figures(head.get('figures'))
     summary = _summary(head.get('summary'))
-    scenario_seed = _optional(head, 'seed', int, RESERVED_KEY, None)
-    if scenario_seed is not None and scenario_seed < 0:
-        raise ScenarioError(f'{RESERVED_KEY}.seed: must be >= 0, got {scenario_seed}')
     startup = _positive(head, 'startup_timeout_s', DEFAULT_STARTUP_TIMEOUT_S)
     stall = _positive(head, 'stall_timeout_s', _default_stall_timeout_s(clock))
-    effective_seed = seed if seed is not None else scenario_seed
     as_run = dict(document)
     if effective_seed is not None:
         as_run[RESERVED_KEY] = {**head, 'seed': effective_seed}
     return Scenario(name=name, path=path, description=description, nodes=nodes, record=record,
                     figures=figures, seed=effective_seed, clock=clock, summary=summary,
                     recorder_params=sections.get(RECORDER_NAME, {}), startup_timeout_s=startup,
-                    stall_timeout_s=stall, document=as_run, bag=bag)
+                    stall_timeout_s=stall, document=as_run, bag=bag,
+                    recorder_declared=recorder_declared)
 
 
 def _type_name(value: Any) -> str:
@@ -339,7 +441,9 @@ def _mapping(parent: dict, key: str, where: str = '') -> dict:
 def _no_unknown_keys(mapping: dict, where: str, allowed) -> None:
     for key in mapping:
         if key not in allowed:
-            raise ScenarioError(f"{where}.{key}: unknown key (allowed: {', '.join(allowed)})")
+            guess = nearest(str(key), allowed)
+            hint = f"did you mean '{guess}'? " if guess else ''
+            raise ScenarioError(f"{where}.{key}: unknown key ({hint}allowed: {', '.join(allowed)})")
 
 
 def _optional(mapping: dict, key: str, kind: type, where: str, default: Any) -> Any:
@@ -404,7 +508,9 @@ def _sections(document: dict, node_names: list[str]) -> dict[str, dict]:
         if key == RESERVED_KEY:
             continue
         if key != WILDCARD_SECTION and key not in known:
-            raise ScenarioError(f"{key}: section for an undeclared node (declared in "
+            guess = nearest(str(key), known)
+            hint = f"did you mean '{guess}'? " if guess else ''
+            raise ScenarioError(f"{key}: section for an undeclared node ({hint}declared in "
                                 f"{RESERVED_KEY}.nodes: {', '.join(node_names)})")
         if not isinstance(section, dict):
             raise ScenarioError(f'{key}: must be a mapping with ros__parameters, '
@@ -495,26 +601,125 @@ def executable_path(package: str, executable: str, where: str) -> Path:
 
 def node_class(package: str, executable: str, where: str = 'node') -> type:
     """The ``NODE_CLASS`` of the module behind a console script (for --in-process)."""
+    module = _node_module(package, executable, where)
+    cls = getattr(module, 'NODE_CLASS', None)
+    if cls is None:
+        raise ScenarioError(f"{where}: module '{module.__name__}' defines no NODE_CLASS, so it "
+                            'cannot run --in-process')
+    return cls
+
+
+def parameters_function(package: str, executable: str, where: str = 'node'):
+    """The ``declare_parameters(node)`` of the module behind a console script: declares and
+    validates every parameter the node declares at start-up (docs/architecture.md); None for an
+    executable that is not a Python console script or whose module has none (then its
+    parameters are not checked before the run)."""
+    try:
+        module = _node_module(package, executable, where)
+    except _NotPython:
+        return None
+    return getattr(module, 'declare_parameters', None)
+
+
+class _NotPython(ScenarioError):
+    """The executable is not a console script of a Python distribution."""
+
+
+def _node_module(package: str, executable: str, where: str):
     try:
         points = importlib.metadata.distribution(package).entry_points
     except importlib.metadata.PackageNotFoundError:
-        raise ScenarioError(f"{where}: package '{package}' has no Python distribution, so it "
-                            'cannot run --in-process') from None
+        raise _NotPython(f"{where}: package '{package}' has no Python distribution, so it "
+                         'cannot run --in-process') from None
     point = next((p for p in points if p.group == 'console_scripts' and p.name == executable),
                  None)
     if point is None:
-        raise ScenarioError(f"{where}.executable: '{executable}' is not a console_scripts entry "
-                            f"point of '{package}', so it cannot run --in-process")
+        raise _NotPython(f"{where}.executable: '{executable}' is not a console_scripts entry "
+                         f"point of '{package}', so it cannot run --in-process")
     module_name = point.value.split(':')[0]
     try:
         module = importlib.import_module(module_name)
     except Exception as exc:  # noqa: BLE001 - any import failure is the scenario's problem
         raise ScenarioError(f"{where}: cannot import '{module_name}': {exc}") from None
-    cls = getattr(module, 'NODE_CLASS', None)
-    if cls is None:
-        raise ScenarioError(f"{where}: module '{module_name}' defines no NODE_CLASS, so it "
-                            'cannot run --in-process')
-    return cls
+    return module
+
+
+def _check_node_parameters(document: dict, nodes: tuple[NodeSpec, ...], sections: dict[str, dict],
+                           seed: int | None, set_by: dict[tuple[str, str], str]
+                           ) -> tuple[tuple[NodeSpec, ...], frozenset[str] | None]:
+    """Run each node's own parameter declaration and validation offline, as it runs at start-up
+    (gnc_sim.offline_params), and refuse the names it does not declare; -> the nodes with their
+    declared names, and the recorder's."""
+    from dataclasses import replace
+    from gnc_sim.lockstep import participant_parameters
+    checked = []
+    for node in nodes:
+        function = parameters_function(node.package, node.executable, f'{RESERVED_KEY}.nodes.{node.name}')
+        declared = _declared_by(function, node.name, node.executable, node.params, seed)
+        _refuse_unknown(node.name, node.executable, _own_section(document, node.name), declared, set_by)
+        checked.append(replace(node, declared=declared))
+    clock_section = next((sections.get(n.name, {}) for n in nodes
+                          if (n.package, n.executable) == (CLOCK_PACKAGE, CLOCK_EXECUTABLE)), {})
+    lockstep_mode = clock_section.get('mode', 'lockstep') == 'lockstep'
+    recorder = _declared_by(participant_parameters if lockstep_mode else (lambda _node: None),
+                            RECORDER_NAME, 'the orchestrator\'s recorder',
+                            sections.get(RECORDER_NAME, {}), seed)
+    _refuse_unknown(RECORDER_NAME, "the orchestrator's recorder", _own_section(document, RECORDER_NAME),
+                    recorder, set_by)
+    everyone = [n.declared for n in checked] + [recorder]
+    if all(d is not None for d in everyone):
+        shared = flatten(_own_section(document, WILDCARD_SECTION))
+        known = frozenset().union(*everyone)
+        for name in sorted(shared):
+            if name not in known:
+                guess = nearest(name, known)
+                hint = f"; did you mean '{guess}'?" if guess else ''
+                raise ScenarioError(f"{WILDCARD_SECTION}.ros__parameters.{name}: unknown parameter "
+                                    f"'{name}': no node of the scenario declares it{hint}")
+    return tuple(checked), recorder
+
+
+def _own_section(document: dict, name: str) -> dict:
+    section = document.get(name)
+    params = section.get('ros__parameters') if isinstance(section, dict) else None
+    return params if isinstance(params, dict) else {}
+
+
+def _declared_by(function, name: str, executable: str, params: dict,
+                 seed: int | None) -> frozenset[str] | None:
+    """Names ``function`` (a module's declare_parameters) declares for ``params``; ScenarioError
+    for what it refuses, keyed as ``<node>.ros__parameters.<parameter>``."""
+    from gnc_sim.offline_params import RCLPY_PARAMETERS, OfflineParameters
+    if function is None:
+        return None
+    given = dict(params)
+    if seed is not None:
+        given['seed'] = seed
+    offline = OfflineParameters(given, name=name)
+    try:
+        function(offline)
+    except ValueError as exc:
+        parameter = getattr(exc, 'parameter', None)
+        if parameter is None:
+            raise ScenarioError(f'{name}.ros__parameters: {executable} refuses its parameters: {exc}') from None
+        problem = str(exc)
+        prefix = f"parameter '{parameter}': "
+        problem = problem[len(prefix):] if problem.startswith(prefix) else problem
+        raise ScenarioError(f'{name}.ros__parameters.{parameter}: {problem}') from None
+    return frozenset(offline.declared) | RCLPY_PARAMETERS
+
+
+def _refuse_unknown(name: str, executable: str, own: dict, declared: frozenset[str] | None,
+                    set_by: dict[tuple[str, str], str]) -> None:
+    from gnc_sim.offline_params import unknown_parameter
+    if declared is None:
+        return
+    for parameter in sorted(flatten(own)):
+        if parameter not in declared:
+            message = unknown_parameter(parameter, name, executable, declared)
+            text = set_by.get((name, parameter))
+            where = f'--set {text!r}' if text is not None else f'{name}.ros__parameters.{parameter}'
+            raise ScenarioError(f'{where}: {message}')
 
 
 def _clock_spec(nodes: tuple[NodeSpec, ...], sections: dict[str, dict]) -> ClockSpec:
@@ -527,12 +732,8 @@ def _clock_spec(nodes: tuple[NodeSpec, ...], sections: dict[str, dict]) -> Clock
     where = f'{clock.name}.ros__parameters'
     values = {key: _clock_param(clock.params, key, kind, default, where)
               for key, (kind, default) in _CLOCK_PARAMS.items()}
-    if values['end_s'] is None:
-        raise ScenarioError(f'{where}.end_s: missing (sim time at which the run ends, s)')
-    if values['mode'] not in CLOCK_MODES:
-        raise ScenarioError(f"{where}.mode: must be one of {', '.join(CLOCK_MODES)}, "
-                            f"got '{values['mode']}'")
-    _check_clock_numbers(values, where)
+    # (mode, times, steps and timeouts were checked by the clock's own arithmetic:
+    # _check_node_parameters ran gnc_sim.clock.node.declare_parameters offline)
     participants = tuple(values.pop('participants'))
     _check_participants(participants, values['mode'], nodes, sections, where)
     if values['mode'] == 'lockstep':
@@ -574,15 +775,6 @@ def _clock_param(params: dict, key: str, kind: type, default: Any, where: str) -
         raise ScenarioError(f'{where}.{key}: must be {_type_name(kind())}, '
                             f'got {_type_name(value)} ({value!r})')
     return value
-
-
-def _check_clock_numbers(values: dict, where: str) -> None:
-    for key in ('step_s', 'real_time_factor', 'ack_timeout_s', 'startup_timeout_s'):
-        if not values[key] > 0:
-            raise ScenarioError(f'{where}.{key}: must be > 0, got {values[key]}')
-    if not values['end_s'] > values['start_s']:
-        raise ScenarioError(f"{where}.end_s: must be > start_s ({values['start_s']}), "
-                            f"got {values['end_s']}")
 
 
 def _check_participants(participants: tuple[str, ...], mode: str, nodes, sections,
