@@ -93,35 +93,37 @@ def test_bad_scenario_override_starts_nothing(tmp_path):
 
 @pytest.mark.ros
 def test_campaign_runs_are_the_single_runs_and_resume(tmp_path, ros_env):
-    """2 gains x 2 inertias (one of them refused by the plant) at seed 3, 2 workers."""
+    """2 gains x 2 plant crash times (off, or a crash at 0.2 s: a failed run by design) at seed 3,
+    2 workers. (A value the plant refuses, such as a negative inertia, is refused before anything
+    starts: test_scenario_check.py.)"""
     out = tmp_path / 'c'
     args = ['demo', '--seeds', '3', '--sweep', 'controller.gain=1.0e-4,2.0e-4', '--sweep',
-            'plant.inertia_kgm2=0.002,-1.0', *SHORT, '--out', str(out), '--workers', '2']
+            'plant.fault_crash_at_s=-1.0,0.2', *SHORT, '--out', str(out), '--workers', '2']
     first = campaign(args, env=ros_env)
-    assert first.returncode == 1, first.stderr[-3000:]        # the negative inertia fails, by design
+    assert first.returncode == 1, first.stderr[-3000:]        # the crashing plant fails, by design
     document = json.loads((out / 'campaign.json').read_text())
     runs = {r['name']: r for r in document['runs']}
-    assert sorted(runs) == ['3-1.0e-4--1.0', '3-1.0e-4-0.002', '3-2.0e-4--1.0', '3-2.0e-4-0.002']
+    assert sorted(runs) == ['3-1.0e-4--1.0', '3-1.0e-4-0.2', '3-2.0e-4--1.0', '3-2.0e-4-0.2']
     assert document['counts'] == {'planned': 4, 'finished': 4, 'ok': 2, 'failed': 2, 'skipped': 0}
-    bad = runs['3-2.0e-4--1.0']
+    bad = runs['3-2.0e-4-0.2']
     assert bad['status'] == 'failed' and 'plant' in bad['failure_reason']
     assert document['engine'] == 'dask' and document['workers'] == 2
-    assert document['summary']['controller.gain=2.0e-4, plant.inertia_kgm2=0.002']['figures']['final_rate_radps']['count'] == 1
+    assert document['summary']['controller.gain=2.0e-4, plant.fault_crash_at_s=-1.0']['figures']['final_rate_radps']['count'] == 1
     assert 'final_rate_radps' in (out / 'campaign.md').read_text()
     assert (out / 'plots' / 'final_rate_radps-vs-controller.gain.png').read_bytes()[:4] == b'\x89PNG'
     assert 'campaign:' in first.stderr and 'ETA' in first.stderr
     # the same run alone: ./gnc run with the same seed and overrides
     single = tmp_path / 'single'
     proc = subprocess.run([sys.executable, '-m', 'gnc_sim.orchestrator', 'run', 'demo', '--seed', '3', *SHORT,
-                           '--set', 'controller.gain=2.0e-4', '--set', 'plant.inertia_kgm2=0.002', '--out',
+                           '--set', 'controller.gain=2.0e-4', '--set', 'plant.fault_crash_at_s=-1.0', '--out',
                            str(single), '--no-progress'], env=ros_env, capture_output=True, text=True, timeout=180)
     assert proc.returncode == 0, proc.stderr[-2000:]
-    ran = out / 'runs' / '3-2.0e-4-0.002'
+    ran = out / 'runs' / '3-2.0e-4--1.0'
     assert csvs(ran) == csvs(single) and len(csvs(single)) == 2
     single_figures = json.loads((single / 'results.json').read_text())['figures']
     assert json.loads((ran / 'results.json').read_text())['figures'] == single_figures
-    assert runs['3-2.0e-4-0.002']['figures']['final_rate_radps'] == single_figures['final_rate_radps']
-    assert csvs(out / 'runs' / '3-1.0e-4-0.002') != csvs(single)          # the sweep did reach the node
+    assert runs['3-2.0e-4--1.0']['figures']['final_rate_radps'] == single_figures['final_rate_radps']
+    assert csvs(out / 'runs' / '3-1.0e-4--1.0') != csvs(single)          # the sweep did reach the node
     # resume: the ok runs are skipped (their folders untouched), the failed ones run again
     stamp = (ran / 'results.json').stat().st_mtime_ns
     again = campaign(args, env=ros_env)
@@ -129,7 +131,7 @@ def test_campaign_runs_are_the_single_runs_and_resume(tmp_path, ros_env):
     resumed = json.loads((out / 'campaign.json').read_text())
     assert resumed['counts']['skipped'] == 2 and resumed['executed'] == 2 and resumed['counts']['ok'] == 2
     assert (ran / 'results.json').stat().st_mtime_ns == stamp
-    assert len(list((out / 'attempts').glob('3-2.0e-4--1.0-previous-*'))) == 1   # the first failure, kept
+    assert len(list((out / 'attempts').glob('3-2.0e-4-0.2-previous-*'))) == 1   # the first failure, kept
 
 
 # --- an existing Dask cluster, and a worker killed mid-run -------------------------------------

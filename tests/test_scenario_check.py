@@ -72,6 +72,20 @@ BAD = {
     'typo in a scenario key': (
         lambda d: d['scenario'].update(summry=['x']), [],
         "scenario.summry: unknown key (did you mean 'summary'? allowed: "),
+    'a misspelt bag mode': (
+        lambda d: d['scenario'].update(bag='recordd'), [],
+        "scenario.bag: must be one of all, recorded, none (all: every topic of the graph; recorded: the "
+        "topics of scenario.record; none: no bag), got 'recordd'; did you mean 'recorded'?"),
+    'a misspelt record key': (
+        lambda d: d['scenario'].update(record=[{'topic': '/demo/attitude_state', 'wal': True}]), [],
+        "scenario.record[0].wal: unknown key (did you mean 'wall'? allowed: topic, type, wall)"),
+    'a misspelt node section': (
+        lambda d: d.update(plnt={'ros__parameters': {'inertia_kgm2': 0.002}}), [],
+        "plnt: section for an undeclared node (did you mean 'plant'? declared in scenario.nodes: "),
+    'a misspelt name in /**': (
+        _with('/**', fault_slowdown=0.1), [],
+        "/**.ros__parameters.fault_slowdown: unknown parameter 'fault_slowdown': no node of the scenario "
+        "declares it; did you mean 'fault_slowdown_s'?"),
     'a step the clock refuses': (
         _with('sim_clock', step_s=0.7), [],
         "sim_clock.ros__parameters.end_s: end_s - start_s = 1.000000000 s is not a whole number of steps "
@@ -265,3 +279,14 @@ def test_check_knows_the_names_each_real_node_declares(tmp_path, ros_domain, sce
                 node.destroy_node()
     finally:
         context.try_shutdown()
+
+
+def test_the_run_folder_files_read_back_the_same_with_yaml_1_1_and_1_2():
+    """Params files are read by ROS, by figures and by PyYAML alone: what could be no string in
+    either YAML version is quoted."""
+    for value in ('6e2', '1_000', '2025-01-01T00:00:00', '0755', 'yes', 'eci'):
+        text = dump_yaml({'x': value})
+        assert load_yaml(text) == {'x': value} and yaml.safe_load(text) == {'x': value}, text
+    for value in (600.0, 1e-5, 7.8379e15, 755, -3, True):
+        text = dump_yaml({'x': value})
+        assert load_yaml(text) == {'x': value} and yaml.safe_load(text) == {'x': value}, text

@@ -32,9 +32,9 @@ from pathlib import Path
 from typing import Any, Mapping
 
 import numpy as np
-import yaml
 
 from gnc_core.detumble import metrics, sampled
+from gnc_sim.orchestrator.scenario import load_yaml
 from gnc_sim.recorded import stamp_s, vectors
 
 STATE_TOPIC = '/attitude/state'
@@ -47,7 +47,7 @@ def _scenario_nodes(run_dir: Path) -> dict[str, dict]:
     path = run_dir / 'scenario.yaml'
     if not path.exists():
         return {}
-    document = yaml.safe_load(path.read_text()) or {}
+    document = load_yaml(path.read_text()) or {}
     return (document.get('scenario') or {}).get('nodes') or {}
 
 
@@ -58,7 +58,7 @@ def node_params(run_dir: Path, package: str, default_name: str) -> dict[str, Any
     path = run_dir / 'params' / f'{name}.yaml'
     if not path.exists():
         return {}
-    document = yaml.safe_load(path.read_text()) or {}
+    document = load_yaml(path.read_text()) or {}
     for section in document.values():
         if isinstance(section, dict) and 'ros__parameters' in section:
             return dict(section['ros__parameters'] or {})

@@ -83,11 +83,12 @@ _YAML12_FLOAT = re.compile(r'^(?:[-+]?(?:\.[0-9]+|[0-9]+(?:\.[0-9]*)?)(?:[eE][-+
 _NUMBER_START = list('-+0123456789.')
 
 
-def _yaml12_numbers(cls):
-    """``cls`` (a PyYAML loader or dumper class) with YAML 1.2 core-schema number resolution."""
+def _yaml12_numbers(cls, keep_yaml11: bool = False):
+    """``cls`` (a PyYAML loader or dumper class) with YAML 1.2 core-schema number resolution;
+    ``keep_yaml11``: and YAML 1.1's too (a dumper then quotes what either would read as no string)."""
+    dropped = () if keep_yaml11 else (_INT_TAG, _FLOAT_TAG, _TIMESTAMP_TAG)
     cls.yaml_implicit_resolvers = {
-        first: [(tag, regexp) for tag, regexp in resolvers
-                if tag not in (_INT_TAG, _FLOAT_TAG, _TIMESTAMP_TAG)]
+        first: [(tag, regexp) for tag, regexp in resolvers if tag not in dropped]
         for first, resolvers in yaml.SafeLoader.yaml_implicit_resolvers.items()}
     cls.add_implicit_resolver(_INT_TAG, _YAML12_INT, _NUMBER_START)      # before floats: 5 is an int
     cls.add_implicit_resolver(_FLOAT_TAG, _YAML12_FLOAT, _NUMBER_START)
@@ -108,9 +109,12 @@ class ScenarioLoader(yaml.SafeLoader):
 ScenarioLoader.add_constructor(_INT_TAG, ScenarioLoader.construct_yaml_int)
 
 
-@_yaml12_numbers
 class ScenarioDumper(yaml.SafeDumper):
-    """``yaml.SafeDumper`` that quotes the strings ScenarioLoader would read as numbers ('6e2')."""
+    """``yaml.SafeDumper`` that quotes the strings ScenarioLoader would read as numbers ('6e2'),
+    and those a YAML 1.1 reader would ('1_000', '2025-01-01T00:00:00'), so both read them back."""
+
+
+_yaml12_numbers(ScenarioDumper, keep_yaml11=True)
 
 
 def load_yaml(text: str) -> Any:
@@ -842,9 +846,11 @@ def _record_entry(item: Any, where: str) -> RecordSpec:
 
 def _bag_mode(value: Any) -> str:
     if not isinstance(value, str) or value not in BAG_MODES:
+        guess = nearest(value, BAG_MODES) if isinstance(value, str) else None
+        hint = f"; did you mean '{guess}'?" if guess else ''
         raise ScenarioError(f"{RESERVED_KEY}.bag: must be one of {', '.join(BAG_MODES)} (all: every "
                             'topic of the graph; recorded: the topics of scenario.record; none: no '
-                            f'bag), got {value!r}')
+                            f'bag), got {value!r}{hint}')
     return value
 
 
