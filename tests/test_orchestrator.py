@@ -92,7 +92,8 @@ def test_gnc_run_of_a_scenario_by_name(tmp_path, ros_env):
         assert (out / 'logs' / f'{node}.log').read_text().startswith('$ ')
         params = yaml.safe_load((out / 'params' / f'{node}.yaml').read_text())
         assert params[node]['ros__parameters']['use_sim_time'] is True
-        assert params[node]['ros__parameters']['seed'] == 5
+        # the seed goes to the nodes that declare one (the plant), not to the others
+        assert params[node]['ros__parameters'].get('seed') == (5 if node == 'plant' else None)
     assert yaml.safe_load((out / 'scenario.yaml').read_text())['scenario']['seed'] == 5
     assert_no_node_survives(results)
 
@@ -142,14 +143,26 @@ def test_a_stalled_participant_is_named_by_the_clock_timeout(tmp_path, ros_env):
     assert_no_node_survives(results_of(out))
 
 
-def test_a_bad_node_parameter_fails_the_run_naming_the_node(tmp_path, ros_env):
+def test_a_bad_node_parameter_is_refused_before_the_run(tmp_path, ros_env):
+    """The plant's own start-up check runs before anything starts (test_scenario_check.py)."""
     path = scenario(tmp_path, plant={'inertia_kgm2': -1.0})
     out = tmp_path / 'run'
     proc = orchestrate([str(path), '--out', str(out)], ros_env)
-    assert proc.returncode == 1
+    assert proc.returncode == 2 and not out.exists()
+    assert proc.stderr == 'gnc run: error: plant.ros__parameters.inertia_kgm2: must be > 0.0, got -1.0\n'
+
+
+def test_a_node_failing_at_start_up_fails_the_run_naming_the_node(tmp_path, ros_env):
+    """What the check cannot know (a reference file that is not there: the guidance loads it at
+    start-up) fails the run with that node as the culprit."""
+    out = tmp_path / 'run'
+    proc = orchestrate(['rendezvous', '--out', str(out), '--set', 'sim_clock.end_s=10.0',
+                        '--set', 'guidance.reference.source=file',
+                        '--set', f'guidance.reference.file={tmp_path / "no-such-reference.json"}'], ros_env)
+    assert proc.returncode == 1, proc.stderr[-3000:]
     failure = results_of(out)['failure']
-    assert failure['culprit'] == 'plant' and failure['kind'] == 'node_exit'
-    assert any('inertia_kgm2' in line for line in failure['log_tail']), failure['log_tail']
+    assert failure['culprit'] == 'guidance' and failure['kind'] == 'node_exit'
+    assert any('reference.file' in line for line in failure['log_tail']), failure['log_tail']
     assert_no_node_survives(results_of(out))
 
 

@@ -201,8 +201,9 @@ class Scenario:
         return next(n for n in self.nodes if n.name == name)
 
     def node_params(self, name: str) -> dict[str, Any]:
-        """The ``ros__parameters`` written to ``params/<name>.yaml``: the node's section plus
-        ``use_sim_time: true``, ``seed`` if one is given, and for the clock ``start_paused: true``.
+        """The ``ros__parameters`` written to ``params/<name>.yaml``: the node's section (with the
+        ``/**`` names it declares) plus ``use_sim_time: true``, ``seed`` if one is given and the
+        node declares it, and for the clock ``start_paused: true``.
         """
         declared = self.recorder_declared if name == RECORDER_NAME else self.node(name).declared
         params = dict(self.recorder_params if name == RECORDER_NAME else self.node(name).params)
