@@ -25,24 +25,12 @@ from gnc_sim.orchestrator.cli import main as cli_main
 from gnc_sim.orchestrator.scenario import dump_yaml, load_yaml, node_class
 
 from _processes import NodeProcesses, executable
+from test_scenario import VALID
 
 REPO = Path(__file__).resolve().parent.parent
 SCENARIOS = sorted((REPO / 'scenarios').glob('*.yaml'))
 
-DEMO = {
-    'scenario': {
-        'description': 'check test graph',
-        'nodes': {
-            'sim_clock': {'package': 'gnc_sim', 'executable': 'sim_clock'},
-            'plant': {'package': 'gnc_sim', 'executable': 'demo_plant'},
-            'controller': {'package': 'gnc_sim', 'executable': 'demo_controller'},
-        },
-        'record': ['/demo/attitude_state'],
-    },
-    'sim_clock': {'ros__parameters': {'step_s': 0.1, 'end_s': 1.0,
-                                      'participants': ['plant', 'controller', 'recorder']}},
-    'plant': {'ros__parameters': {'inertia_kgm2': 0.002, 'initial_rate_radps': 0.3}},
-}
+DEMO = VALID       # the demo graph, one second long
 
 
 def _with(section: str, **params):
