@@ -141,6 +141,10 @@ def test_a_guidance_parameter_of_the_mission_is_checked_before_the_run():
         load_scenario('mission', overrides=['guidance.hold.period_s=1.0'])
     assert str(info.value).startswith('guidance.ros__parameters.hold.period_s: must be 0 (no hold) or '
                                       'longer than the burn'), str(info.value)
+    with pytest.raises(ScenarioError) as info:        # the attitude plant's periods, checked together
+        load_scenario('mission', overrides=['attitude_plant.lockstep_period_s=0.4'])
+    assert str(info.value) == ("attitude_plant.ros__parameters.orbit_state_period_s: must be a whole multiple of "
+                               "this plant's lockstep_period_s (0.400000000 s), got 1.000000000 s")
     with pytest.raises(ScenarioError, match=r"unknown parameter 'initial_rate_radp' of node 'attitude_plant' "
                                             r"\(attitude_plant\); did you mean 'initial_rate_radps'\?"):
         load_scenario('mission', overrides=['attitude_plant.initial_rate_radp=[0.1, 0.1, 0.1]'])

@@ -85,8 +85,21 @@ APPLIED_TOPIC = '/attitude/applied_dipole'
 def declare_parameters(node) -> dict:
     """Every parameter the node declares (its own and the lockstep participant's), validated:
     what ``python -m gnc_sim.orchestrator check`` runs offline (docs/architecture.md)."""
-    lockstep.participant_parameters(node)
-    return plant_config(node)
+    participant = lockstep.participant_parameters(node)
+    config = plant_config(node)
+    orbit_state_period_ns(config, participant.period_ns)
+    return config
+
+
+def orbit_state_period_ns(config: dict, own_period_ns: int) -> int:
+    """orbit_state_period_s, checked against this plant's own lockstep period (a whole
+    multiple: the orbit states must fall on ticks the plant works on)."""
+    period = config['orbit_state_period_ns']
+    if period > 0 and own_period_ns > 0 and period % own_period_ns:
+        raise ParameterError('orbit_state_period_s', f'must be a whole multiple of this '
+                             f'plant\'s lockstep_period_s ({lockstep.format_time(own_period_ns)} s), '
+                             f'got {lockstep.format_time(period)} s')
+    return period
 
 
 class AttitudePlant(Node):
@@ -205,14 +218,7 @@ class AttitudePlant(Node):
         self._step()
 
     def _orbit_period_ns(self) -> int:
-        """orbit_state_period_s, checked against this plant's own lockstep period (a whole
-        multiple: the orbit states must fall on ticks the plant works on)."""
-        period, own = self.config['orbit_state_period_ns'], self.participant.period_ns
-        if period > 0 and own > 0 and period % own:
-            raise ParameterError('orbit_state_period_s', f'must be a whole multiple of this '
-                                 f'plant\'s lockstep_period_s ({lockstep.format_time(own)} s), '
-                                 f'got {lockstep.format_time(period)} s')
-        return period
+        return orbit_state_period_ns(self.config, self.participant.period_ns)
 
     def _orbit_due(self, t_ns: int) -> bool:
         """True at the ticks the orbit plant publishes an orbit state (the plant waits for it)."""
