@@ -40,6 +40,7 @@ from gnc_core.detumble import sampled
 from gnc_sim import attitude_params as params
 from gnc_sim import control_schedule
 from gnc_sim import lockstep
+from gnc_sim import live_params
 from gnc_sim.live_params import LiveParameters
 
 from . import core
@@ -84,6 +85,14 @@ def controller_config(node) -> dict:
     d = core.design(inertia, orbit, law, gain, scale, gain_xi, gain_xi_deg, mean_field, limit, mode)
     return dict(design=d, inertia=inertia, orbit=orbit, control_period_ns=period_ns,
                 control_period_after_ns=after_ns, inputs=inputs)
+
+
+def declare_parameters(node) -> dict:
+    """Every parameter the node declares (its own and the lockstep participant's), validated:
+    what ``python -m gnc_sim.orchestrator check`` runs offline (docs/architecture.md)."""
+    lockstep.participant_parameters(node)
+    live_params.declare_schedule(node)
+    return controller_config(node)
 
 
 class DetumbleController(Node):

@@ -30,6 +30,7 @@ import math
 from rclpy.node import Node
 
 from gnc_sim import lockstep
+from gnc_sim import live_params
 from gnc_sim.live_params import LiveParameters
 
 from gnc_mission import phases
@@ -52,6 +53,14 @@ def manager_config(node) -> tuple[float, float]:
         node, 'dwell_s', 300.0, 'Sim time |omega| must stay below rate_threshold_radps before the '
         'rendezvous phase begins [s]'), minimum=0.0)
     return threshold, dwell
+
+
+def declare_parameters(node) -> tuple[float, float]:
+    """Every parameter the node declares (its own and the lockstep participant's), validated:
+    what ``python -m gnc_sim.orchestrator check`` runs offline (docs/architecture.md)."""
+    lockstep.participant_parameters(node)
+    live_params.declare_schedule(node)
+    return manager_config(node)
 
 
 class MissionManager(Node):

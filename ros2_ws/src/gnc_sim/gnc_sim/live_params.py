@@ -60,6 +60,16 @@ def plain(value: Any) -> Any:
     return value
 
 
+def declare_schedule(node) -> list:
+    """Declare ``parameter_schedule`` on a node with live parameters (or read it from
+    ``OfflineParameters``: the node's ``declare_parameters`` calls this, so ``check`` knows it)."""
+    return lockstep.declare(
+        node, SCHEDULE_PARAMETER, [''],
+        "Timed changes of live parameters for a rerun: strings 'AT_S NAME VALUE' (sim time "
+        '[s] from which it applies, the parameter, its value as YAML); python -m '
+        'gnc_sim.live_params RUN prints those of a run')
+
+
 class LiveParameters:
     """The live parameters of one node (see the module's doc).
 
@@ -88,12 +98,7 @@ class LiveParameters:
         unknown = sorted(self.live - set(self.effective))
         if unknown:
             raise RuntimeError(f'LIVE_PARAMETERS names undeclared parameters {unknown}')
-        schedule = lockstep.declare(
-            node, SCHEDULE_PARAMETER, [''],
-            "Timed changes of live parameters for a rerun: strings 'AT_S NAME VALUE' (sim time "
-            '[s] from which it applies, the parameter, its value as YAML); python -m '
-            'gnc_sim.live_params RUN prints those of a run')
-        self._schedule(schedule)
+        self._schedule(declare_schedule(node))
         self._publisher = node.create_publisher(ParameterEvent, CHANGES_TOPIC,
                                                 lockstep.DATA_QOS)
         node.add_on_set_parameters_callback(self._on_set)

@@ -16,6 +16,7 @@ from rclpy.node import Node
 
 from gnc_sim import lockstep
 from gnc_sim.demo import dynamics
+from gnc_sim import live_params
 from gnc_sim.live_params import LiveParameters
 
 STATE_TOPIC = '/demo/attitude_state'
@@ -32,6 +33,14 @@ def controller_params(node: Node) -> dynamics.ControllerParams:
         node, 'dipole_limit_am2', d.dipole_limit_am2, 'Per-axis dipole saturation [A m^2]'),
         strictly_above=0.0)
     return dynamics.ControllerParams(gain=gain, dipole_limit_am2=limit)
+
+
+def declare_parameters(node) -> dynamics.ControllerParams:
+    """Every parameter the node declares (its own and the lockstep participant's), validated:
+    what ``python -m gnc_sim.orchestrator check`` runs offline (docs/architecture.md)."""
+    lockstep.participant_parameters(node)
+    live_params.declare_schedule(node)
+    return controller_params(node)
 
 
 class DemoController(Node):
