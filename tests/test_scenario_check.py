@@ -150,6 +150,19 @@ def test_a_guidance_parameter_of_the_mission_is_checked_before_the_run():
         load_scenario('mission', overrides=['attitude_plant.initial_rate_radp=[0.1, 0.1, 0.1]'])
 
 
+def test_the_mission_attitude_loop_and_a_replay_schedule_are_checked_before_the_run():
+    """The slower loop after the detumble must be a multiple of the control period (both nodes'
+    config); a live node's parameter_schedule (the replay of a run's live changes) is a known name."""
+    with pytest.raises(ScenarioError, match=r'control_period_after_detumble_s: must be a whole multiple of '
+                                            r'control_period_s \(0.2 s\), got 0.3'):
+        load_scenario('mission', overrides=['detumble_ctrl.control_period_after_detumble_s=0.3'])
+    spec = load_scenario('mission', overrides=["detumble_ctrl.parameter_schedule=['10.0 gain_scale 2.0']",
+                                               "mission_manager.parameter_schedule=['5.0 dwell_s 100.0']"])
+    assert spec.node_params('detumble_ctrl')['parameter_schedule'] == ['10.0 gain_scale 2.0']
+    with pytest.raises(ScenarioError, match="did you mean 'parameter_schedule'"):
+        load_scenario('mission', overrides=["guidance.parameter_schedul=['5.0 polish true']"])
+
+
 @pytest.mark.parametrize('path', SCENARIOS, ids=[p.stem for p in SCENARIOS])
 def test_every_shipped_scenario_passes_check_with_every_node_checked(path, capsys):
     spec = load_scenario(path)
