@@ -146,7 +146,7 @@ def test_scripted_commands_zero_order_hold_and_bad_commands(tmp_path, ros_env, r
         DipoleCommand, '/attitude/applied_dipole',
         lambda m: applied.__setitem__(stamp_ns(m), (vec(m.dipole_body_am2), list(m.saturated))),
         lockstep.DATA_QOS)
-    params = dict(CASE_B, control_period_s=0.4)
+    params = dict(CASE_B, control_period_s=0.4, command_sender='tester')   # this test commands the plant
     try:
         with Processes(tmp_path, ros_env) as procs:
             plant = procs.start('attitude_plant', 'attitude_plant', None, params)
@@ -234,6 +234,7 @@ def test_orbit_from_an_orbit_state_matches_the_parameter_orbit(tmp_path, ros_env
                      vec(msg.magnetic_field_body_t))
         cmd = DipoleCommand()
         cmd.header.stamp = msg.header.stamp
+        cmd.header.frame_id = 'body'
         cmd.dipole_body_am2 = Vector3(x=dipole[0], y=dipole[1], z=dipole[2])
         cmd_pub.publish(cmd)
         if tester.participant.pending_ns == t:
@@ -242,7 +243,7 @@ def test_orbit_from_an_orbit_state_matches_the_parameter_orbit(tmp_path, ros_env
     tester.node.create_subscription(AttitudeState, '/attitude/state', on_state, lockstep.DATA_QOS)
     try:
         with Processes(tmp_path, ros_env) as procs:
-            procs.start('attitude_plant', 'attitude_plant', None, params)
+            procs.start('attitude_plant', 'attitude_plant', None, dict(params, command_sender='tester'))
             clock = procs.start('sim_clock', 'gnc_sim', 'sim_clock',
                                 clock_params(4.0, ['attitude_plant', 'tester']))
             tester.spin_until(lambda: clock.poll() is not None, 40.0, 'the clock to finish')
@@ -295,6 +296,7 @@ def test_sensor_topics_are_sent_on_demand_and_a_late_subscriber_gets_every_sampl
         states[t] = vec(msg.magnetic_field_body_t)
         cmd = DipoleCommand()
         cmd.header.stamp = msg.header.stamp
+        cmd.header.frame_id = 'body'
         cmd.dipole_body_am2 = Vector3(x=0.5, y=-0.3, z=0.2)
         cmd_pub.publish(cmd)
         if tester.participant.pending_ns == t:
@@ -303,7 +305,7 @@ def test_sensor_topics_are_sent_on_demand_and_a_late_subscriber_gets_every_sampl
     tester.node.create_subscription(AttitudeState, '/attitude/state', on_state, lockstep.DATA_QOS)
     try:
         with Processes(tmp_path, ros_env) as procs:
-            procs.start('attitude_plant', 'attitude_plant', None, CASE_B)
+            procs.start('attitude_plant', 'attitude_plant', None, dict(CASE_B, command_sender='tester'))
             clock = procs.start('sim_clock', 'gnc_sim', 'sim_clock',
                                 clock_params(4.0, ['attitude_plant', 'tester']))
             tester.spin_until(lambda: clock.poll() is not None, 40.0, 'the clock to finish')

@@ -136,6 +136,7 @@ def run_scripted_plant(tmp_path, ros_env, domain_id, nodes, end_s, extra=None):
         omega_m, field_m = scripted_measurement(t_ns)
         gyro, mag = Imu(), MagneticField()
         gyro.header.stamp = mag.header.stamp = msg.header.stamp
+        gyro.header.frame_id = mag.header.frame_id = 'body'     # the plant's sensors' frame (checked)
         gyro.angular_velocity = Vector3(x=omega_m[0], y=omega_m[1], z=omega_m[2])
         mag.magnetic_field = Vector3(x=field_m[0], y=field_m[1], z=field_m[2])
         first, second = (gyro_pub, gyro), (mag_pub, mag)

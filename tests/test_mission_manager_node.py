@@ -47,6 +47,7 @@ def test_phases_come_at_the_ticks_the_logic_says_and_bad_states_restart_the_dwel
         state_pub.publish(msg)
         if t_ns == MATCH_AT_NS:
             status = GuidanceStatus(kind='match', horizon=5, predicted_miss_m=12.5, fallback=False)
+            status.header.frame_id = 'eci'
             lockstep.time_msg(t_ns, status.header.stamp)
             status_pub.publish(status)
         return True
@@ -58,7 +59,7 @@ def test_phases_come_at_the_ticks_the_logic_says_and_bad_states_restart_the_dwel
     try:
         with Processes(tmp_path, ros_env) as procs:
             procs.start('mission_manager', 'gnc_mission', 'mission_manager',
-                        {'rate_threshold_radps': 1e-3, 'dwell_s': 0.4})
+                        {'rate_threshold_radps': 1e-3, 'dwell_s': 0.4, 'status_sender': 'tester'})
             clock = procs.start('sim_clock', 'gnc_sim', 'sim_clock',
                                 clock_params(4.0, ['mission_manager', 'tester']))
             tester.spin_until(lambda: clock.poll() is not None, 60.0, 'the clock to finish')
@@ -83,7 +84,8 @@ def test_phases_come_at_the_ticks_the_logic_says_and_bad_states_restart_the_dwel
     assert lockstep.stamp_to_ns(hold.header.stamp) == MATCH_AT_NS and '12.5 m' in hold.reason
     assert hold.body_rate_radps == 5e-4                   # |omega| of the state stamped 3 s
     assert [p.name for p in late] == ['detumble', 'rendezvous', 'hold']   # the history, the current last
-    assert "header.frame_id 'eci', expected 'body'" in log and '[rejected_state: 2 so far]' in log
+    assert "header.frame_id 'eci', expected 'body'" in log and '[wrong_frame: 1 so far]' in log
+    assert '[rejected_state: 1 so far]' in log
     assert 'angular velocity contains NaN or Inf' in log
 
 

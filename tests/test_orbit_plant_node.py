@@ -197,7 +197,8 @@ def fly(tmp_path, env, domain_id, step_s, plan, end_s=300.0, tag='run'):
     commander = Commander(domain_id, plan)
     commands = {
         'orbit_plant': [executable('orbit_plant', 'orbit_plant'), '--ros-args', '-p', 'use_sim_time:=true',
-                        '-p', 'thrust_limit:=acceleration', '-p', 'max_acceleration_mps2:=5.0'],
+                        '-p', 'thrust_limit:=acceleration', '-p', 'max_acceleration_mps2:=5.0',
+                        '-p', 'command_sender:=commander'],   # this test's node commands the plant
         'sim_clock': [executable('gnc_sim', 'sim_clock'), '--ros-args', '-p', 'use_sim_time:=true',
                       '-p', 'mode:=lockstep', '-p', f'step_s:={step_s}', '-p', f'end_s:={end_s}',
                       '-p', 'participants:=[orbit_plant,commander]'],

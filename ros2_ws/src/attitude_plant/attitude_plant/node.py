@@ -55,6 +55,10 @@ Bad input (the node keeps running, logs an error, applies a safe dipole):
   ``/attitude/applied_dipole`` and logged;
 - a stale command (stamped before the plant's current state) or one stamped ahead of it (it
   answers no state the plant published): rejected, the held dipole is kept;
+- a command from another node than ``command_sender`` (default ``detumble_ctrl``; ``'*'`` = any,
+  for ``ros2 topic pub`` by hand) or with a ``header.frame_id`` other than 'body': rejected
+  (``wrong_sender`` / ``wrong_frame``, logged with the sender), the held dipole is kept;
+- every rejection is counted by kind in the node's run health (``gnc_sim.health``, /diagnostics);
 - bad parameters (non-positive or non-symmetric inertia, NaN rates, zero quaternion, a
   non-positive dipole moment = zero field, ...): exit code 2 naming the parameter.
 """
@@ -68,7 +72,7 @@ from rclpy.node import Node
 
 from gnc_core.attitude import plant, sensors
 from gnc_core.detumble import laws, sampled
-from gnc_sim import lockstep, on_demand
+from gnc_sim import authority, health, lockstep, on_demand
 from gnc_sim.lockstep import ParameterError
 from gnc_sim.attitude_plant_params import describe_field_model, plant_config
 
@@ -103,8 +107,10 @@ class AttitudePlant(Node):
         self.held_stamp_ns: int | None = None    # stamp of the command being held
         self._command: tuple[int, np.ndarray] | None = None  # accepted command for model.t_ns
         self._parked_ns: int | None = None
-        self.rejected = {'nan': 0, 'stale': 0, 'ahead': 0, 'saturated': 0, 'skipped': 0,
-                         'orbit': 0}
+        # run health (gnc_sim.health): every kind a warning (the controller saturates its own
+        # command, so a command above the plant's coil limit is a fault here)
+        self.health = health.Health(self, kinds=('nan', 'stale', 'ahead', 'saturated', 'skipped',
+                                                 'orbit', 'wrong_frame', 'wrong_sender'))
         self._state = AttitudeState()
         self._state.header.frame_id = 'body'
         self.orbit_mode = c['orbit_source'] == 'orbit_state'
@@ -120,7 +126,10 @@ class AttitudePlant(Node):
         self._applied_pub = on_demand.OnDemandPublisher(self, DipoleCommand, APPLIED_TOPIC,
                                                         lockstep.DATA_QOS, _fill_applied)
         self._applied_pub.msg.header.frame_id = 'body'
-        self.create_subscription(DipoleCommand, COMMAND_TOPIC, self._on_command, lockstep.DATA_QOS)
+        self.authority = authority.AuthorizedSubscription(
+            self, DipoleCommand, COMMAND_TOPIC, lockstep.DATA_QOS,
+            authority.declare_commander(self, 'command_sender', 'detumble_ctrl', COMMAND_TOPIC),
+            self._on_command)
         self.participant = lockstep.LockstepParticipant(self, self._on_tick)
         self.orbit_period_ns = self._orbit_period_ns()
         o = c['orbit']
@@ -236,7 +245,10 @@ class AttitudePlant(Node):
         if msg.spacecraft != self.config['spacecraft']:
             problem = f"spacecraft '{msg.spacecraft}' (expected '{self.config['spacecraft']}')"
         elif msg.header.frame_id != 'eci':
-            problem = f"frame_id '{msg.header.frame_id}' (expected 'eci')"
+            self._reject('wrong_frame', f'orbit state at t={lockstep.format_time(stamp)} s rejected: '
+                                        f"frame_id {msg.header.frame_id!r} (expected 'eci'); waiting "
+                                        'for a valid one')
+            return
         elif not (np.all(np.isfinite(r)) and np.all(np.isfinite(v))):
             problem = 'a non-finite position or velocity'
         elif np.linalg.norm(np.cross(r, v)) <= 0.0:
@@ -265,8 +277,7 @@ class AttitudePlant(Node):
             return
         next_instant = (self.model.t_ns // self.period_ns + 1) * self.period_ns
         if next_instant < t_ns:
-            self.rejected['skipped'] += 1
-            if self.rejected['skipped'] == 1:
+            if self.health.count('skipped') == 1:
                 self.get_logger().error(
                     f'control instant t={lockstep.format_time(next_instant)} s falls inside the step '
                     f'{lockstep.format_time(self.model.t_ns)} -> {lockstep.format_time(t_ns)} s: '
@@ -278,8 +289,19 @@ class AttitudePlant(Node):
         self.held_stamp_ns = stamp_ns
 
     # -- commands ------------------------------------------------------------------------------
-    def _on_command(self, msg) -> None:
+    def _on_command(self, msg, accepted: bool = True, sender: str = '') -> None:
         stamp = lockstep.stamp_to_ns(msg.header.stamp)
+        if not accepted:
+            self._reject('wrong_sender', f'command on {COMMAND_TOPIC} stamped '
+                                         f't={lockstep.format_time(stamp)} s from {sender!r} rejected: '
+                                         f'only {self.authority.allowed!r} commands this plant '
+                                         '(parameter command_sender)', sender)
+            return
+        if msg.header.frame_id != 'body':
+            self._reject('wrong_frame', f'command stamped t={lockstep.format_time(stamp)} s rejected: '
+                                        f"header.frame_id {msg.header.frame_id!r}, expected 'body'; "
+                                        'holding the previous dipole')
+            return
         now = self.model.t_ns
         if stamp == self.held_stamp_ns or (self._command is not None and stamp == self._command[0]):
             return                                  # a repeat of one already taken
@@ -313,11 +335,8 @@ class AttitudePlant(Node):
             if self._try_step():
                 self.participant.ack(parked)
 
-    def _reject(self, kind: str, text: str) -> None:
-        self.rejected[kind] += 1
-        count = self.rejected[kind]
-        if count <= 5 or count % 1000 == 0:
-            self.get_logger().error(f'{text} [{kind}: {count} so far]')
+    def _reject(self, kind: str, text: str, sender: str | None = None) -> None:
+        self.health.reject(kind, text, sender)
 
     # -- output --------------------------------------------------------------------------------
     def _create_sensor_publishers(self, MagneticField, Imu) -> None:

@@ -21,7 +21,9 @@ state's callback.
 Bad input: parameters are validated at start-up (exit 2 naming the parameter: non-positive or
 non-symmetric inertia, a non-positive dipole moment (zero field), an unknown law, ...). A state
 with NaN/inf rates, field or quaternion, or a zero field, gets a zero-dipole command (logged);
-a state older than one already answered is ignored (logged); an exact repeat is ignored.
+an input in another frame than 'body' likewise (counted ``wrong_frame``); a state older than one
+already answered is ignored (logged); an exact repeat is ignored. Counts by kind: the run health
+(``gnc_sim.health``; ``saturated`` and ``commands`` are informational).
 """
 
 from __future__ import annotations
@@ -33,7 +35,7 @@ from rclpy.node import Node
 
 from gnc_core.detumble import sampled
 from gnc_sim import attitude_params as params
-from gnc_sim import lockstep
+from gnc_sim import health, lockstep
 
 from . import core
 
@@ -41,6 +43,7 @@ STATE_TOPIC = '/attitude/state'
 MAGNETOMETER_TOPIC = '/attitude/magnetometer'
 GYRO_TOPIC = '/attitude/gyro'
 COMMAND_TOPIC = '/attitude/dipole_command'
+FRAME = 'body'              # the frame of every input and of the command
 
 
 def controller_config(node) -> dict:
@@ -92,9 +95,13 @@ class DetumbleController(Node):
         self._received_ns: int | None = None     # stamp of the newest state received
         self.sensor_inputs = self.config['inputs'] == 'sensors'
         self._parts: dict[int, dict] = {}        # stamp -> the inputs received for it so far
-        self.counts = {'bad_state': 0, 'old_state': 0, 'saturated': 0, 'commands': 0}
+        # run health (gnc_sim.health): saturation is the designed behaviour of the law and
+        # commands are activity, both informational; bad or old states are warnings
+        self.health = health.Health(self, informational=('saturated', 'commands'),
+                                    kinds=('bad_state', 'old_state', 'wrong_frame',
+                                           'saturated', 'commands'))
         self._command = DipoleCommand()
-        self._command.header.frame_id = 'body'
+        self._command.header.frame_id = FRAME
         self._command_pub = self.create_publisher(DipoleCommand, COMMAND_TOPIC, lockstep.DATA_QOS)
         if self.sensor_inputs:
             self.create_subscription(MagneticField, MAGNETOMETER_TOPIC, self._on_magnetometer,
@@ -119,19 +126,21 @@ class DetumbleController(Node):
 
     def _on_state(self, msg) -> None:
         w, b, q = msg.angular_velocity_body_radps, msg.magnetic_field_body_t, msg.q_orbit_to_body
-        self._on_part(msg.header.stamp, 'state', ([w.x, w.y, w.z], [b.x, b.y, b.z],
-                                                  [q.x, q.y, q.z, q.w]))
+        self._on_part(msg.header, 'state', ([w.x, w.y, w.z], [b.x, b.y, b.z],
+                                            [q.x, q.y, q.z, q.w]))
 
     def _on_magnetometer(self, msg) -> None:
         b = msg.magnetic_field
-        self._on_part(msg.header.stamp, 'field', [b.x, b.y, b.z])
+        self._on_part(msg.header, 'field', [b.x, b.y, b.z])
 
     def _on_gyro(self, msg) -> None:
         w = msg.angular_velocity
-        self._on_part(msg.header.stamp, 'omega', [w.x, w.y, w.z])
+        self._on_part(msg.header, 'omega', [w.x, w.y, w.z])
 
-    def _on_part(self, header_stamp, kind: str, value) -> None:
-        """One input for a stamp; the sample is used once all of its inputs are here."""
+    def _on_part(self, header, kind: str, value) -> None:
+        """One input for a stamp; the sample is used once all of its inputs are here. An input
+        in another frame than 'body' makes the sample bad (a zero-dipole command, wrong_frame)."""
+        header_stamp = header.stamp
         stamp = lockstep.stamp_to_ns(header_stamp)
         if self._received_ns is not None and stamp <= self._received_ns:
             if stamp < self._received_ns and kind != 'omega':   # log each old sample once
@@ -141,6 +150,8 @@ class DetumbleController(Node):
             return                                  # a repeat (transient-local replay)
         parts = self._parts.setdefault(stamp, {})
         parts[kind] = value
+        if header.frame_id != FRAME:
+            parts['frame'] = f"{kind} in header.frame_id {header.frame_id!r}, expected '{FRAME}'"
         if self.sensor_inputs:
             if 'field' not in parts or 'omega' not in parts:
                 return
@@ -148,37 +159,37 @@ class DetumbleController(Node):
         else:
             omega, field, quaternion = parts['state']
         self._parts = {t: p for t, p in self._parts.items() if t > stamp}
-        self._on_sample(stamp, header_stamp, np.array(omega), np.array(field), quaternion)
+        self._on_sample(stamp, header_stamp, np.array(omega), np.array(field), quaternion,
+                        parts.get('frame'))
 
-    def _on_sample(self, stamp: int, header_stamp, omega, field, quaternion) -> None:
+    def _on_sample(self, stamp: int, header_stamp, omega, field, quaternion,
+                   frame_problem: str | None = None) -> None:
         self._received_ns = stamp
         pending = self.participant.pending_ns
-        problem = core.check_state(omega, field, quaternion)
+        problem = frame_problem or core.check_state(omega, field, quaternion)
+        kind = 'wrong_frame' if frame_problem else 'bad_state'
         t_s = stamp / lockstep.NS_PER_S
         if sampled.is_control_instant(stamp, self.period_ns):
             if problem is not None:
-                self._count('bad_state', f'state at t={lockstep.format_time(stamp)} s rejected: '
-                                         f'{problem}; commanding zero dipole')
+                self._count(kind, f'state at t={lockstep.format_time(stamp)} s rejected: '
+                                  f'{problem}; commanding zero dipole')
                 dipole, saturated = np.zeros(3), np.zeros(3, dtype=bool)
             else:
                 dipole, saturated, _ = self.law.command(t_s, omega, field)
                 if np.any(saturated):
-                    self.counts['saturated'] += 1
+                    self.health.count('saturated')
             if pending is not None and pending <= stamp:
                 self.participant.ack(pending)   # first: the ack is on the tick's critical path
                 pending = None
             self._publish(header_stamp, dipole, saturated)
         elif problem is not None:
-            self._count('bad_state', f'state at t={lockstep.format_time(stamp)} s rejected: '
+            self._count(kind, f'state at t={lockstep.format_time(stamp)} s rejected: '
                                      f'{problem} (not a control instant)')
         if pending is not None and pending <= stamp:
             self.participant.ack(pending)
 
     def _count(self, kind: str, text: str) -> None:
-        self.counts[kind] += 1
-        n = self.counts[kind]
-        if n <= 5 or n % 1000 == 0:
-            self.get_logger().error(f'{text} [{kind}: {n} so far]')
+        self.health.reject(kind, text)
 
     def _publish(self, stamp, dipole, saturated) -> None:
         cmd = self._command
@@ -186,7 +197,7 @@ class DetumbleController(Node):
         cmd.dipole_body_am2.x, cmd.dipole_body_am2.y, cmd.dipole_body_am2.z = \
             (float(v) for v in dipole)
         cmd.saturated = [bool(s) for s in saturated]
-        self.counts['commands'] += 1
+        self.health.count('commands')
         self._command_pub.publish(cmd)
 
 

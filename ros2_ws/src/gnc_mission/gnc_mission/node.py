@@ -15,7 +15,9 @@ Inputs:
   stamped with the status's own stamp.
 
 Bad input: a state in another frame than 'body' or with NaN rates is rejected (logged, counted) and
-treated as still tumbling; an out-of-order state is ignored (logged). Parameters are validated at
+treated as still tumbling; a guidance status from another node than ``status_sender`` (default
+``guidance``; ``'*'`` any) or in another frame than 'eci' is rejected (counted ``wrong_sender`` /
+``wrong_frame``); an out-of-order state is ignored (logged). Parameters are validated at
 start-up (exit 2 naming the parameter).
 """
 
@@ -25,7 +27,7 @@ import math
 
 from rclpy.node import Node
 
-from gnc_sim import lockstep
+from gnc_sim import authority, health, lockstep
 
 from gnc_mission import phases
 
@@ -33,6 +35,7 @@ PHASE_TOPIC = '/mission/phase'
 ATTITUDE_TOPIC = '/attitude/state'
 STATUS_TOPIC = '/guidance/status'
 ATTITUDE_FRAME = 'body'
+STATUS_FRAME = 'eci'          # GuidanceStatus: the frame of guidance's predictions
 RATE_HISTORY = 10_000    # ticks of |omega| kept to stamp guidance-caused changes (a status arrives within a few)
 
 
@@ -51,7 +54,8 @@ class MissionManager(Node):
             self, 'dwell_s', 300.0, 'Sim time |omega| must stay below rate_threshold_radps before the '
             'rendezvous phase begins [s]'), minimum=0.0)
         self.machine = phases.PhaseMachine(threshold, dwell)
-        self.counts = {'rejected_state': 0, 'old_state': 0}
+        self.health = health.Health(self, kinds=('rejected_state', 'old_state', 'wrong_frame',
+                                                 'wrong_sender', 'rejected_status'))
         self._rates: dict[int, float] = {}       # stamp -> |omega| received, not yet used by a tick
         self._used: dict[int, float] = {}        # stamp -> |omega| of the recent ticks (for guidance's reports)
         self._statuses: list = []                # guidance statuses stamped after the newest tick decided
@@ -59,7 +63,9 @@ class MissionManager(Node):
         self._msg_type = MissionPhase
         self._phase_pub = self.create_publisher(MissionPhase, PHASE_TOPIC, lockstep.DATA_QOS)
         self.create_subscription(AttitudeState, ATTITUDE_TOPIC, self._on_state, lockstep.DATA_QOS)
-        self.create_subscription(GuidanceStatus, STATUS_TOPIC, self._on_status, lockstep.DATA_QOS)
+        self.status_authority = authority.AuthorizedSubscription(
+            self, GuidanceStatus, STATUS_TOPIC, lockstep.DATA_QOS,
+            authority.declare_commander(self, 'status_sender', 'guidance', STATUS_TOPIC), self._on_status)
         self.participant = lockstep.LockstepParticipant(self, self._on_tick)
         self.get_logger().info(f'mission manager: rendezvous once |omega| < {threshold:g} rad/s for '
                                f'{dwell:g} s; hold after the velocity-matching impulse')
@@ -98,19 +104,32 @@ class MissionManager(Node):
         w = msg.angular_velocity_body_radps
         rate = math.sqrt(w.x * w.x + w.y * w.y + w.z * w.z)
         if msg.header.frame_id != ATTITUDE_FRAME or not math.isfinite(rate):
+            wrong_frame = msg.header.frame_id != ATTITUDE_FRAME
             why = (f"header.frame_id {msg.header.frame_id!r}, expected '{ATTITUDE_FRAME}'"
-                   if msg.header.frame_id != ATTITUDE_FRAME else 'angular velocity contains NaN or Inf')
-            self._count('rejected_state', f'attitude state stamped t={lockstep.format_time(stamp)} s rejected: '
-                                          f'{why}; counted as still tumbling')
+                   if wrong_frame else 'angular velocity contains NaN or Inf')
+            self._count('wrong_frame' if wrong_frame else 'rejected_state',
+                        f'attitude state stamped t={lockstep.format_time(stamp)} s rejected: '
+                        f'{why}; counted as still tumbling')
             rate = math.inf
         self._rates[stamp] = rate
         pending = self.participant.pending_ns
         if pending is not None and pending == stamp and self._use_state(stamp):
             self.participant.ack(stamp)
 
-    def _on_status(self, msg) -> None:
+    def _on_status(self, msg, accepted: bool = True, sender: str = '') -> None:
         """A guidance status is decided once this node has decided the tick of its stamp (so the
-        phase record, |omega| at that stamp included, does not depend on which arrived first)."""
+        phase record, |omega| at that stamp included, does not depend on which arrived first).
+        Only guidance's (``status_sender``) count, in frame 'eci'."""
+        stamp = lockstep.stamp_to_ns(msg.header.stamp)
+        if not accepted:
+            self._count('wrong_sender', f'guidance status on {STATUS_TOPIC} stamped t={lockstep.format_time(stamp)} s '
+                                        f'from {sender!r} rejected: only {self.status_authority.allowed!r} reports '
+                                        'to this node (parameter status_sender)', sender)
+            return
+        if msg.header.frame_id != STATUS_FRAME:
+            self._count('wrong_frame', f'guidance status stamped t={lockstep.format_time(stamp)} s rejected: '
+                                       f"header.frame_id {msg.header.frame_id!r}, expected '{STATUS_FRAME}'")
+            return
         newest = next(reversed(self._used), None)
         if newest is None or lockstep.stamp_to_ns(msg.header.stamp) > newest:
             self._statuses.append(msg)
@@ -124,11 +143,8 @@ class MissionManager(Node):
         if change is not None:
             self._publish(change)
 
-    def _count(self, kind: str, text: str) -> None:
-        self.counts[kind] += 1
-        n = self.counts[kind]
-        if n <= 5 or n % 1000 == 0:
-            self.get_logger().error(f'{text} [{kind}: {n} so far]')
+    def _count(self, kind: str, text: str, sender: str | None = None) -> None:
+        self.health.reject(kind, text, sender)
 
     # --- output -----------------------------------------------------------------------------------
     def _publish(self, change: phases.PhaseChange) -> None:

@@ -240,6 +240,9 @@ class LockstepParticipant:
             else:
                 self._refuse(t_ns, last)
             return
+        health = getattr(self.node, '_gnc_health', None)
+        if health is not None:
+            health.on_tick(t_ns)         # /diagnostics when a warning count changed (gnc_sim.health)
         if not clock_core.is_due(t_ns, self.period_ns, first=last is None):
             self.not_due += 1            # the clock does not wait for us at this tick
             return
@@ -375,10 +378,14 @@ def run_node(node_class: type, args: Iterable[str] | None = None,
     ``<node>: error: parameter 'x': ...`` and exits 2.
     """
     import rclpy
-    rclpy.init(args=args)
+    from rclpy.signals import SignalHandlerOptions
+    # No rclpy signal handlers: SIGINT / SIGTERM end the spin (node_started's handler) with the
+    # context still up, so that the node can publish its final health counts before it exits.
+    rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
     node = None
     code = EXIT_ERROR
     try:
+        _install_stop_signals(interrupted_code)
         try:
             node = node_class()
         except ValueError as exc:
@@ -388,14 +395,63 @@ def run_node(node_class: type, args: Iterable[str] | None = None,
             print(f'{name}: error: {exc}', file=sys.stderr, flush=True)
             code = EXIT_BAD_PARAMETER
         else:
+            _STOP_NODE[:] = [node]
+            node_started(node)
             code = spin_node(node, interrupted_code=interrupted_code)
     except KeyboardInterrupt:
         code = interrupted_code
     finally:
         if node is not None:
+            _finish_quietly(node)
             node.destroy_node()
+        from gnc_sim import authority
+        authority.release()          # its private readers (of a node built or half built)
         rclpy.try_shutdown()
     sys.exit(code)
+
+
+_STOP_NODE: list = []    # the node of this process, for the stop signals' handler
+
+
+def _install_stop_signals(interrupted_code: int) -> None:
+    """SIGINT / SIGTERM: the first ends the node's spin (as ``request_exit`` would, with
+    ``interrupted_code``), a second one raises KeyboardInterrupt (a node stuck in a callback)."""
+    import signal
+    import threading
+    if threading.current_thread() is not threading.main_thread():
+        return
+
+    def handler(signum, _frame):
+        node = _STOP_NODE[0] if _STOP_NODE else None
+        done = getattr(node, '_gnc_exit_future', None)
+        if done is None or done.done():
+            raise KeyboardInterrupt
+        node._gnc_exit_code = interrupted_code
+        done.set_result(interrupted_code)
+
+    for signum in (signal.SIGINT, signal.SIGTERM):
+        signal.signal(signum, handler)
+
+
+def node_started(node: Node) -> None:
+    """After construction: the node's effective configuration, one block (``run_node`` and the
+    orchestrator's in-process host call it)."""
+    from gnc_sim import health
+    health.log_configuration(node)
+
+
+def node_finished(node: Node) -> None:
+    """At the end: the node's final health counts published (gnc_sim.health) and logged."""
+    health = getattr(node, '_gnc_health', None)
+    if health is not None:
+        health.final()
+
+
+def _finish_quietly(node: Node) -> None:
+    try:
+        node_finished(node)
+    except Exception as exc:  # noqa: BLE001 - the exit code stands; say why the counts are missing
+        print(f'{node.get_name()}: final health counts failed: {exc!r}', file=sys.stderr, flush=True)
 
 
 def _node_name(node_class: type, argv: list[str]) -> str:

@@ -37,7 +37,7 @@ from gnc_core.guidance import ga, nmpc
 from gnc_core.guidance.prediction import MODELS, ProcessModel
 from gnc_core.guidance.reference import DEFAULT_FLOOR_ALTITUDE_M, ReferenceRefused, SmoothReference
 from gnc_core.orbit.constants import CONSTANT_SETS, constants_by_name
-from gnc_sim import lockstep
+from gnc_sim import authority, health, lockstep
 from gnc_sim.lockstep import ParameterError
 
 from nmpc_guidance import core, mission
@@ -324,8 +324,12 @@ class NmpcGuidanceNode(Node):
         for role, name in names.items():
             self.create_subscription(OrbitState, STATE_TOPIC.format(name),
                                      lambda msg, r=role: self._on_state(msg, r), lockstep.DATA_QOS)
+        self.health = health.Health(self, kinds=('rejected_state', 'wrong_frame', 'wrong_sender',
+                                                 'fallback'))
+        phase_sender = authority.declare_commander(self, 'phase_sender', 'mission_manager', PHASE_TOPIC)
         if self.online:
-            self.create_subscription(MissionPhase, PHASE_TOPIC, self._on_phase, lockstep.DATA_QOS)
+            self.phase_authority = authority.AuthorizedSubscription(
+                self, MissionPhase, PHASE_TOPIC, lockstep.DATA_QOS, phase_sender, self._on_phase)
         self._timer = self.create_timer(TIMEOUT_POLL_S, self._check_timeout,
                                         clock=Clock(clock_type=ClockType.STEADY_TIME))
         self.participant = lockstep.LockstepParticipant(self, self._on_tick)
@@ -387,7 +391,12 @@ class NmpcGuidanceNode(Node):
         self._publish(self.mission.fallback(t_ns, f'impulse {k}: {why}; {what}'), t_ns)
 
     # --- phases -------------------------------------------------------------------------------------
-    def _on_phase(self, msg) -> None:
+    def _on_phase(self, msg, accepted: bool = True, sender: str = '') -> None:
+        if not accepted:
+            self.health.reject('wrong_sender', f'mission phase {msg.name!r} on {PHASE_TOPIC} from {sender!r} '
+                                               f'rejected: only {self.phase_authority.allowed!r} sets the phase '
+                                               '(parameter phase_sender)', sender)
+            return
         if msg.phase != msg.RENDEZVOUS:
             return
         start_ns = lockstep.stamp_to_ns(msg.header.stamp)
@@ -427,6 +436,8 @@ class NmpcGuidanceNode(Node):
         self._log(decision)
 
     def _log(self, decision: core.Decision) -> None:
+        if decision.fallback:
+            self.health.count('fallback')
         if decision.kind == mission.KIND_DESIGN:
             if decision.fallback:
                 self.get_logger().error(f'mission failed: {decision.message}')
@@ -459,9 +470,9 @@ class NmpcGuidanceNode(Node):
         lockstep.request_exit(self, code)
 
     # --- input --------------------------------------------------------------------------------------
-    def _reject(self, text: str) -> None:
+    def _reject(self, text: str, kind: str = 'rejected_state') -> None:
         self.rejected.append(text)
-        self.get_logger().error(text)
+        self.health.reject(kind, text)
 
     def _on_state(self, msg, role: str) -> None:
         name = self.names[role]
@@ -473,7 +484,8 @@ class NmpcGuidanceNode(Node):
         if msg.spacecraft != name:
             return self._reject(f'{where}: spacecraft {msg.spacecraft!r}, expected {name!r}')
         if msg.header.frame_id != FRAME:
-            return self._reject(f"{where}: header.frame_id {msg.header.frame_id!r}, expected '{FRAME}'")
+            return self._reject(f"{where}: header.frame_id {msg.header.frame_id!r}, expected '{FRAME}'",
+                                'wrong_frame')
         problem = core.state_problem(rv, self.mu)
         if problem is not None:
             return self._reject(f'{where}: {problem}')

@@ -21,7 +21,10 @@ command is rejected, not flown late. Rejected (logged error, no thrust, the node
 NaN/Inf, burn_duration_s <= 0, burn start in the past, above the thrust limit, an unknown
 spacecraft (or one that does not match the topic), a frame_id other than 'eci', a header.stamp
 after the newest published state (the stamp is that of the state the command answers), a burn
-that overlaps one already scheduled for that spacecraft.
+that overlaps one already scheduled for that spacecraft, a command from another node than
+``command_sender`` (default ``guidance``; ``'*'`` = any sender, for ``ros2 topic pub`` by hand).
+Each rejection is counted by kind in the run health (``gnc_sim.health``, /diagnostics):
+``wrong_sender``, ``wrong_frame``, else ``rejected`` (or the kind ``core.CommandRejected`` names).
 
 Applied burns: each accepted command is published once, at acceptance, as the burn the plant will
 fly, on ``/<name>/applied_burn`` (gnc_msgs/ImpulseCommand, DATA_QOS): header.stamp = the plant's
@@ -42,7 +45,7 @@ import numpy as np
 from rclpy.node import Node
 
 from gnc_core.orbit.constants import CONSTANT_SETS, constants_by_name
-from gnc_sim import lockstep
+from gnc_sim import authority, health, lockstep
 from gnc_sim.lockstep import ParameterError
 
 from orbit_plant import core
@@ -175,12 +178,18 @@ class OrbitPlantNode(Node):
         self.config = plant_config(self)
         self.plant: core.OrbitPlant | None = None
         self.accepted: list[core.Burn] = []
-        self.rejected: list[str] = []
+        self.rejected: list[str] = []          # the reasons, in order (also counted by kind)
+        # commands are few (one per burn): every rejection is logged, up to LOG_EVERY of a kind
+        self.health = health.Health(self, kinds=('rejected', 'wrong_frame', 'wrong_sender'),
+                                    log_first=health.LOG_EVERY)
+        self.authorities = {}
         self._early: list[tuple] = []          # commands received before the first tick
         self._state_msgs = {}
         self._state_pubs = {}
         self._applied_pubs = {}
         self._impulse_type = ImpulseCommand
+        self.commander = authority.declare_commander(self, 'command_sender', 'guidance',
+                                                     '/<name>/impulse_command')
         for sc in self.config.spacecraft:
             msg = OrbitState()
             msg.header.frame_id = FRAME
@@ -190,9 +199,10 @@ class OrbitPlantNode(Node):
                 OrbitState, STATE_TOPIC.format(sc.name), lockstep.DATA_QOS)
             self._applied_pubs[sc.name] = self.create_publisher(
                 ImpulseCommand, APPLIED_TOPIC.format(sc.name), lockstep.DATA_QOS)
-            self.create_subscription(ImpulseCommand, COMMAND_TOPIC.format(sc.name),
-                                     lambda m, topic_sc=sc.name: self._on_command(m, topic_sc),
-                                     lockstep.DATA_QOS)
+            topic = COMMAND_TOPIC.format(sc.name)
+            self.authorities[sc.name] = authority.AuthorizedSubscription(
+                self, ImpulseCommand, topic, lockstep.DATA_QOS, self.commander,
+                lambda m, accepted, sender, topic_sc=sc.name: self._on_command(m, topic_sc, accepted, sender))
         self.participant = lockstep.LockstepParticipant(self, self._on_tick)
         self.get_logger().info(
             f'truth model {self.config.truth_model}, constants {self.config.constants.name}, spacecraft '
@@ -219,8 +229,15 @@ class OrbitPlantNode(Node):
             msg.mass_kg = float(self.plant.masses[j]) if self.config.model_mass else 0.0
             self._state_pubs[name].publish(msg)
 
-    def _on_command(self, msg, topic_spacecraft: str) -> None:
+    def _on_command(self, msg, topic_spacecraft: str, accepted: bool = True, sender: str = '') -> None:
         dv = msg.delta_v_eci_mps
+        if not accepted:
+            self.health.reject('wrong_sender', f'impulse command on {COMMAND_TOPIC.format(topic_spacecraft)} '
+                               f'from {sender!r} rejected, no thrust: only {self.commander!r} commands this '
+                               f'plant (parameter command_sender; burn_start '
+                               f'{lockstep.format_time(lockstep.stamp_to_ns(msg.burn_start))} s, delta_v_eci_mps '
+                               f'{[dv.x, dv.y, dv.z]!r})', sender)
+            return
         args = (msg.spacecraft, topic_spacecraft, msg.header.frame_id, lockstep.stamp_to_ns(msg.burn_start),
                 float(msg.burn_duration_s), (dv.x, dv.y, dv.z), lockstep.stamp_to_ns(msg.header.stamp))
         if self.plant is None:
@@ -246,10 +263,10 @@ class OrbitPlantNode(Node):
         except core.CommandRejected as exc:
             reason = str(exc)
             self.rejected.append(reason)
-            self.get_logger().error(
-                f'impulse command on {topic} rejected, no thrust: {reason} (burn_start '
-                f'{lockstep.format_time(start_ns)} s, burn_duration_s {duration_s!r}, delta_v_eci_mps '
-                f'{list(delta_v)!r})')
+            kind = 'wrong_frame' if reason.startswith('header.frame_id') else getattr(exc, 'kind', 'rejected')
+            self.health.reject(kind, f'impulse command on {topic} rejected, no thrust: {reason} (burn_start '
+                                     f'{lockstep.format_time(start_ns)} s, burn_duration_s {duration_s!r}, '
+                                     f'delta_v_eci_mps {list(delta_v)!r})')
             return
         self.accepted.append(burn)
         self._publish_applied(burn)

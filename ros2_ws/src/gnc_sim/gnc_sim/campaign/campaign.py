@@ -21,6 +21,7 @@ import time
 from pathlib import Path
 from typing import TextIO
 
+from gnc_sim.orchestrator.results import FINISHED
 from gnc_sim.orchestrator.scenario import load_scenario, resolve_path
 
 from . import engine, report
@@ -87,9 +88,12 @@ def run_campaign(scenario: str, seeds: list[int] | None = None, sweeps: list[str
 
     def on_record(rec: dict) -> None:
         records[rec['name']] = rec
-        meter.finished(rec['status'] == 'ok', skipped=rec.get('skipped', False))
-        if rec['status'] != 'ok' and progress:
+        meter.finished(rec['status'] in FINISHED, skipped=rec.get('skipped', False))
+        if rec['status'] not in FINISHED and progress:
             print(f"campaign: run {rec['name']} failed: {rec['failure_reason']}", file=stream, flush=True)
+        elif rec['status'] == 'ok_with_warnings' and progress:
+            print(f"campaign: run {rec['name']} finished with warnings: {rec.get('health_warnings')}",
+                  file=stream, flush=True)
 
     todo = []
     for job in jobs:              # resuming: a run already ok on disk is not run again

@@ -16,7 +16,7 @@ from typing import Any
 
 import numpy as np
 
-from gnc_sim.orchestrator.results import json_safe
+from gnc_sim.orchestrator.results import FINISHED, json_safe
 
 SCHEMA_VERSION = 1
 TAIL_PERCENTILES_FROM = 100      # p1 / p99 only when at least this many runs: fewer say nothing
@@ -53,7 +53,7 @@ def summarize(runs: list[dict]) -> dict:
     """campaign.json's ``summary``: per combination, run counts and each numeric figure's statistics."""
     summary = {}
     for label, group in combinations(runs).items():
-        ok = [r for r in group['runs'] if r['status'] == 'ok']
+        ok = [r for r in group['runs'] if r['status'] in FINISHED]
         names = list(dict.fromkeys(k for r in ok for k, v in r['figures'].items() if _numeric(v)))
         summary[label or 'all'] = {
             'swept': group['swept'], 'runs': len(group['runs']), 'ok': len(ok),
@@ -68,7 +68,7 @@ def key_figures(runs: list[dict], summary: dict) -> list[str]:
     """The scenario's summary figures (results.json ``summary``) that are numeric, else every
     numeric figure; at most MAX_KEY_FIGURES."""
     numeric = list(dict.fromkeys(n for s in summary.values() for n in s['figures']))
-    named = next((r['summary_figures'] for r in runs if r['status'] == 'ok' and r['summary_figures']), [])
+    named = next((r['summary_figures'] for r in runs if r['status'] in FINISHED and r['summary_figures']), [])
     chosen = [n for n in named if n in numeric] or numeric
     return chosen[:MAX_KEY_FIGURES]
 
@@ -77,9 +77,10 @@ def build(meta: dict, runs: list[dict]) -> dict:
     """The whole campaign.json document."""
     summary = summarize(runs)
     failed = [{'name': r['name'], 'seed': r['seed'], 'swept': r['swept'], 'reason': r['failure_reason']}
-              for r in runs if r['status'] != 'ok']
+              for r in runs if r['status'] not in FINISHED]
     counts = {'planned': meta.get('planned', len(runs)), 'finished': len(runs),
-              'ok': sum(r['status'] == 'ok' for r in runs), 'failed': len(failed),
+              'ok': sum(r['status'] in FINISHED for r in runs),
+              'ok_with_warnings': sum(r['status'] == 'ok_with_warnings' for r in runs), 'failed': len(failed),
               'skipped': sum(bool(r.get('skipped')) for r in runs)}
     return {'schema_version': SCHEMA_VERSION, **meta, 'counts': counts, 'key_figures': key_figures(runs, summary),
             'failed': failed, 'summary': summary, 'runs': runs}
@@ -104,7 +105,8 @@ def markdown(document: dict) -> str:
     """campaign.md: counts, one table per key figure (a row per sweep combination), failed runs."""
     c = document['counts']
     lines = [f"# Campaign: {document['scenario']}", '',
-             f"{c['finished']} of {c['planned']} runs finished: {c['ok']} ok, {c['failed']} failed "
+             f"{c['finished']} of {c['planned']} runs finished: {c['ok']} ok "
+             f"({c.get('ok_with_warnings', 0)} of them with warnings), {c['failed']} failed "
              f"({c['skipped']} already done, skipped). Statistics over the ok runs; n = runs each is over.", '']
     if document.get('fixed'):
         lines += [f"Fixed overrides: {', '.join('`' + s + '`' for s in document['fixed'])}", '']
@@ -119,6 +121,13 @@ def markdown(document: dict) -> str:
             stats = group['figures'].get(name, {'count': 0})
             lines.append(f"| {label} | {group['ok']} / {group['runs']} | {stats['count']} | "
                          + ' | '.join(_fmt(stats.get(s)) for s in stats_columns) + ' |')
+        lines.append('')
+    warned = [r for r in document['runs'] if r['status'] == 'ok_with_warnings']
+    if warned:
+        lines += ['## Runs with warnings', '', '| run | warnings (node: kind count) |', '|---|---|']
+        lines += [f"| {r['name']} | " + '; '.join(f"{node}: " + ', '.join(f'{k} {n}' for k, n in kinds.items())
+                                                  for node, kinds in (r.get('health_warnings') or {}).items())
+                  + ' |' for r in warned]
         lines.append('')
     if document['failed']:
         lines += ['## Failed runs', '', '| run | reason |', '|---|---|']
@@ -138,7 +147,7 @@ def plots(document: dict, out_dir: Path) -> list[Path]:
     matplotlib.use('Agg')
     import matplotlib.pyplot as plt
     out_dir.mkdir(parents=True, exist_ok=True)
-    ok = [r for r in document['runs'] if r['status'] == 'ok']
+    ok = [r for r in document['runs'] if r['status'] in FINISHED]
     params = [s['key'] for s in document.get('sweeps', [])]
     written = []
     for name in document['key_figures']:

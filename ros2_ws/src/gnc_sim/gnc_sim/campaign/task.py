@@ -21,6 +21,8 @@ import time
 import uuid
 from pathlib import Path
 
+from gnc_sim.orchestrator.results import FINISHED
+
 from .plan import RunSpec, run_command
 
 RUN_LOG = 'campaign-run.log'        # the orchestrator's stdout + stderr, in the run folder
@@ -92,6 +94,12 @@ def _execute(command: list[str], timeout_s: float | None) -> tuple[int, str, boo
             return proc.returncode, output or '', True
 
 
+def health_warnings(results: dict) -> dict[str, dict[str, int]]:
+    """node -> {kind: count} of the warning counts of a run's results.json (empty if none)."""
+    return {node: dict(entry.get('warnings') or {}) for node, entry in (results.get('health') or {}).items()
+            if entry.get('warnings')}
+
+
 def failure_reason(results: dict | None, exit_code: int, output: str, timed_out: bool,
                    timeout_s: float | None) -> str | None:
     """None for an ok run, else one sentence saying why it failed."""
@@ -100,7 +108,7 @@ def failure_reason(results: dict | None, exit_code: int, output: str, timed_out:
     if results is None:
         tail = [line for line in output.strip().splitlines() if line.strip()][-1:] or ['no output']
         return f'no results.json (orchestrator exit code {exit_code}): {tail[0]}'
-    if results.get('status') == 'ok' and exit_code == 0:
+    if results.get('status') in FINISHED and exit_code == 0:
         return None
     failure = results.get('failure') or {}
     return failure.get('reason') or f"status {results.get('status')!r}, exit code {exit_code}"
@@ -145,7 +153,9 @@ def record(spec: RunSpec, results: dict | None, reason: str | None, exit_code: i
     return {
         'name': spec.name, 'seed': spec.seed, 'swept': spec.swept_values(),
         'combination': spec.combination(),
-        'status': 'ok' if reason is None else 'failed', 'failure_reason': reason,
+        'status': (results.get('status') if results.get('status') in FINISHED else 'ok')
+        if reason is None else 'failed', 'failure_reason': reason,
+        'health_warnings': health_warnings(results),
         'exit_code': exit_code, 'figures': scalar_figures(results.get('figures')),
         'summary_figures': list((results.get('summary') or {}).keys()),
         'wall_time_s': wall_s, 'run_wall_time_s': results.get('wall_time_s'),
@@ -158,7 +168,7 @@ def finished_ok(campaign_dir: Path, job: dict) -> dict | None:
     """The record of a run already on disk with status ok and the same identity, else None."""
     folder = run_dir(campaign_dir, job['name'])
     results = read_results(folder)
-    if not results or results.get('status') != 'ok' or results.get('exit_code', 0) != 0:
+    if not results or results.get('status') not in FINISHED or results.get('exit_code', 0) != 0:
         return None
     try:
         saved = json.loads((folder / RUN_SPEC).read_text())

@@ -69,6 +69,10 @@ class ProcessHost:
                 proc.stopping = True
                 proc.signal(signal.SIGINT)
 
+    def running(self, names: list[str]) -> list[str]:
+        """Those of ``names`` whose process still runs."""
+        return [n for n in names if n in self.procs and self.procs[n].running()]
+
     def stop(self) -> None:
         processes.stop_all(list(self.procs.values()))
 

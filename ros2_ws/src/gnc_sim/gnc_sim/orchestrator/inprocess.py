@@ -93,6 +93,8 @@ class InProcessHost:
             # gnc_sim.lockstep.request_exit: flag the exit instead of raising SystemExit
             # through the executor; spin_once picks the flag up (as lockstep.spin_node does).
             node._gnc_exit_polled = True
+            from gnc_sim.lockstep import node_started
+            node_started(node)
             self.nodes[name] = node
             self.executor.add_node(node)
         return None
@@ -125,8 +127,10 @@ class InProcessHost:
         self._exits.append((name, how, code))
         node = self.nodes.pop(name, None)
         if node is not None:
+            from gnc_sim import authority
             self.executor.remove_node(node)
             node.destroy_node()
+            authority.release(node)
 
     def _culprit(self, exc: BaseException) -> str:
         """The node whose callback raised: the innermost frame whose ``self`` is (or holds) it."""
@@ -153,13 +157,29 @@ class InProcessHost:
         return None if code is None else f'code {code}'
 
     def interrupt(self, names: list[str]) -> None:
-        """Nothing to do in-process: ``stop`` destroys the nodes."""
+        """The end of these nodes' run, as a process's ``run_node`` ends it: each publishes its
+        final health counts (``lockstep.node_finished``); ``stop`` then destroys them."""
+        from gnc_sim.lockstep import node_finished
+        for name in names:
+            node = self.nodes.get(name)
+            if node is not None and not getattr(node, '_gnc_finished', False):
+                node._gnc_finished = True
+                try:
+                    node_finished(node)
+                except Exception:  # noqa: BLE001 - reported, the others still finish
+                    traceback.print_exc()
+
+    def running(self, names: list[str]) -> list[str]:
+        """Nothing runs on its own in-process (``interrupt`` finished them)."""
+        return []
 
     def stop(self) -> None:
+        from gnc_sim import authority
         for name, node in list(self.nodes.items()):
             self.executor.remove_node(node)
             node.destroy_node()
             del self.nodes[name]
+        authority.release()
 
     def log_tail(self, name: str) -> list[str]:
         """The last lines of the combined log (tracebacks carry no logger name)."""

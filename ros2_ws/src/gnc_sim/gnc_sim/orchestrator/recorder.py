@@ -114,7 +114,11 @@ class Recorder:
         self.backwards: list[tuple[int, int]] = []
         self.live = live
         self._subscriptions = []
+        self.health: dict[str, dict[str, Any]] = {}   # node -> its last counts (gnc_sim.health)
+        self.health_received: dict[str, int] = {}     # node -> /diagnostics messages received
+        self.health_final: set[str] = set()           # nodes whose end-of-run counts arrived
         self._status_subscription()
+        self._health_subscription()
         self.participant = self._tick_source(lockstep)
 
     def _tick_source(self, lockstep: bool):
@@ -142,6 +146,29 @@ class Recorder:
                          durability=DurabilityPolicy.TRANSIENT_LOCAL)
         self._subscriptions.append(self.node.create_subscription(
             ClockStatus, '/clock/status', self._on_status, qos))
+
+    def _health_subscription(self) -> None:
+        """Every node's run health on /diagnostics (reliable, transient-local: the last counts of
+        each node, even those published before this subscription matched)."""
+        from diagnostic_msgs.msg import DiagnosticArray
+        from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
+        from gnc_sim.health import DIAGNOSTICS_TOPIC
+        qos = QoSProfile(depth=RECORD_DEPTH, reliability=ReliabilityPolicy.RELIABLE,
+                         durability=DurabilityPolicy.TRANSIENT_LOCAL)
+        self._subscriptions.append(self.node.create_subscription(
+            DiagnosticArray, DIAGNOSTICS_TOPIC, self._on_diagnostics, qos))
+
+    def _on_diagnostics(self, msg) -> None:
+        from gnc_sim.health import from_status_values, is_final
+        for status in msg.status:
+            level = status.level if isinstance(status.level, int) else ord(status.level)
+            values = [(kv.key, kv.value) for kv in status.values]
+            entry = from_status_values(level, values)
+            if is_final(values):
+                self.health_final.add(status.name)
+            # one writer per node, reliable: its messages arrive in order, the last is the newest
+            self.health[status.name] = entry
+            self.health_received[status.name] = self.health_received.get(status.name, 0) + 1
 
     def _on_status(self, msg) -> None:
         self.status = msgconv.to_plain(msg)

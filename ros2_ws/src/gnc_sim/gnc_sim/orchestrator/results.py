@@ -13,6 +13,9 @@ from .scenario import Scenario
 from .supervise import Outcome
 
 SCHEMA_VERSION = 1
+# The statuses of a run that finished (reached end_s, figures computed): 'ok', or
+# 'ok_with_warnings' when a node counted a warning (a rejection or a fallback; ``health``).
+FINISHED = ('ok', 'ok_with_warnings')
 
 
 @dataclass
@@ -53,6 +56,7 @@ class RunFacts:
     figures: dict[str, Any] = field(default_factory=dict)
     warnings: list[str] = field(default_factory=list)
     log_tail: list[str] = field(default_factory=list)
+    health: dict[str, dict[str, Any]] = field(default_factory=dict)   # node -> gnc_sim.health entry
 
 
 def iso_utc(moment: dt.datetime | None) -> str | None:
@@ -69,7 +73,7 @@ def build(scenario: Scenario, facts: RunFacts, outcome: Outcome, exit_code: int)
         'scenario': scenario.name,
         'scenario_file': str(scenario.path),
         'description': scenario.description,
-        'status': 'ok' if outcome.ok else 'failed',
+        'status': status(outcome, facts.health),
         'exit_code': exit_code,
         'seed': scenario.seed,
         'mode': clock.mode,
@@ -92,6 +96,7 @@ def build(scenario: Scenario, facts: RunFacts, outcome: Outcome, exit_code: int)
         'figures': facts.figures,
         'summary': key_figures(facts.figures, scenario.summary),
         'warnings': facts.warnings,
+        'health': {node: facts.health[node] for node in sorted(facts.health)},
     }
     if not outcome.ok:
         results['failure'] = {'culprit': outcome.culprit, 'reason': outcome.reason,
@@ -99,6 +104,19 @@ def build(scenario: Scenario, facts: RunFacts, outcome: Outcome, exit_code: int)
                               'log': _log_of(facts, outcome.log_node),
                               'log_tail': facts.log_tail}
     return results
+
+
+def status(outcome: Outcome, health: dict[str, dict[str, Any]]) -> str:
+    """'failed', else 'ok_with_warnings' when any node counted a warning, else 'ok'."""
+    if not outcome.ok:
+        return 'failed'
+    return 'ok_with_warnings' if health_warnings(health) else 'ok'
+
+
+def health_warnings(health: dict[str, dict[str, Any]]) -> dict[str, dict[str, int]]:
+    """node -> {kind: count} of the warnings only (nodes without any left out)."""
+    return {node: dict(entry['warnings']) for node, entry in sorted(health.items())
+            if entry.get('warnings')}
 
 
 def _log_of(facts: RunFacts, node: str | None) -> str | None:
@@ -154,10 +172,25 @@ def _format_figure(value: Any) -> str:
 
 def summary(results: dict) -> str:
     """For the terminal: 'run ok: ...' or 'run failed: <reason>', then the key figures, one per line."""
-    if results['status'] == 'ok':
-        head = (f"run ok: {results['ticks']} ticks, sim {results['sim_time_s']:.3f} s in "
+    if results['status'] in FINISHED:
+        word = 'ok' if results['status'] == 'ok' else 'ok with warnings'
+        head = (f"run {word}: {results['ticks']} ticks, sim {results['sim_time_s']:.3f} s in "
                 f"{results['wall_time_s']:.2f} s wall")
     else:
         head = f"run failed: {results['failure']['reason']}"
     lines = [f'  {name} = {_format_figure(value)}' for name, value in (results.get('summary') or {}).items()]
-    return '\n'.join([head] + lines)
+    return '\n'.join([head] + lines + health_lines(results.get('health') or {}))
+
+
+def health_lines(health: dict[str, dict[str, Any]]) -> list[str]:
+    """The end-of-run summary's warning lines: one per node with warnings, senders named."""
+    lines = []
+    for node, kinds in health_warnings(health).items():
+        senders = health[node].get('senders') or {}
+        parts = []
+        for kind, n in kinds.items():
+            by = senders.get(kind)
+            who = f" (from {', '.join(f'{s} {c}' for s, c in sorted(by.items()))})" if by else ''
+            parts.append(f'{kind} {n}{who}')
+        lines.append(f"  warning: {node}: {', '.join(parts)}")
+    return lines

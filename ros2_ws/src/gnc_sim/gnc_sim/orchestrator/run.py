@@ -52,6 +52,8 @@ CHECK_INTERVAL_S = 0.1       # how often exits, status and stalls are checked [s
 FLUSH_INTERVAL_S = 0.5       # how often the CSVs are flushed [s]
 DRAIN_QUIET_S = 0.3          # after the end, stop once no message came for this long [s]
 DRAIN_MAX_S = 5.0            # longest drain, and wait for the clock to exit [s]
+HEALTH_WAIT_S = 6.0          # longest wait for every node's final health counts after the drain [s]
+HEALTH_QUIET_S = 0.5         # after the nodes exited, spin at most this long for them [s]
 STATUS_GRACE_S = 1.0         # after the clock exits, wait this long for its last status [s]
 BAG_SETTLE_S = 0.5           # bag: all: start once no new topic appeared for this long [s]
 DISCOVER_INTERVAL_S = 1.0    # bag: all: how often the run looks for topics that appeared [s]
@@ -71,7 +73,13 @@ class RunResult:
 
     @property
     def ok(self) -> bool:
+        """A clean run: finished, and no node counted a warning."""
         return self.status == 'ok'
+
+    @property
+    def finished(self) -> bool:
+        """Finished: 'ok' or 'ok_with_warnings' (exit code 0 either way)."""
+        return self.status in results_mod.FINISHED
 
 
 def run_scenario(scenario: str | os.PathLike | Scenario = 'demo',
@@ -495,9 +503,28 @@ class _Run:
         while time.monotonic() - quiet_since < DRAIN_QUIET_S and time.monotonic() < end:
             host.spin_once(0.02)
             quiet_since = max(quiet_since, recorder.last_message_monotonic)
-        host.interrupt([n.name for n in self.spec.nodes if n.name != clock])
+        others = [n.name for n in self.spec.nodes if n.name != clock]
+        host.interrupt(others)
         while host.exit_code(clock) is None and time.monotonic() < end:
             host.spin_once(0.02)
+        # each node publishes its final health counts before it exits (gnc_sim.health): wait
+        # for them (or for its exit and a little longer), within HEALTH_WAIT_S
+        reporting = [n.name for n in self.spec.nodes if _reports_health(n)]
+        deadline = time.monotonic() + HEALTH_WAIT_S
+        exited_at = None
+        while time.monotonic() < deadline:
+            if all(n in recorder.health_final for n in reporting):
+                break
+            if not host.running(others):
+                exited_at = exited_at or time.monotonic()
+                if time.monotonic() - exited_at > HEALTH_QUIET_S:
+                    break
+            host.spin_once(0.02)
+        # the bag's own reader of /diagnostics takes its copies too: until quiet
+        quiet_since, last = time.monotonic(), time.monotonic() + 1.0
+        while time.monotonic() - quiet_since < DRAIN_QUIET_S and time.monotonic() < last:
+            host.spin_once(0.02)
+            quiet_since = max(quiet_since, recorder.last_message_monotonic)
 
     # -- the end ----------------------------------------------------------------------------
 
@@ -521,6 +548,11 @@ class _Run:
                              for t, s in recorder.sinks.items()}
             facts.bags = recorder.bag_summaries()
             facts.warnings = recorder.warnings()
+            facts.health = dict(recorder.health)
+            missing = [n.name for n in self.spec.nodes if n.name not in recorder.health
+                       and _reports_health(n)]
+            if missing and outcome.ok:
+                facts.warnings.append(f"no health counts (/diagnostics) from {', '.join(missing)}")
         if host is not None:
             facts.nodes = host.node_records()
         self.progress.finish()
@@ -570,6 +602,11 @@ class _Run:
                 return outcome
             return Outcome(False, 'scenario.figures', f"figures '{self.spec.figures}' failed: "
                            f'{exc!r}', supervise.FIGURES)
+
+
+def _reports_health(node) -> bool:
+    """gnc nodes built on gnc_sim.health (all but the clock and the demo graph's)."""
+    return node.package not in ('gnc_sim',)
 
 
 def _sim_s(recorder: Recorder) -> float | None:
