@@ -9,7 +9,8 @@ node's counts in results.json, nothing warned) and again with a second publisher
 tests/support/intruder.py) on /attitude/dipole_command and /servicer/impulse_command, sending
 commands other than the commander's (absurd values, a bad frame_id every other one): the
 recorded plant states are byte-identical to the clean run, and results.json counts the
-rejections as wrong_sender from 'intruder' with status ok_with_warnings.
+rejections as wrong_sender from 'intruder' with status ok_with_warnings. With the plant open
+to any sender, the intruder's commands in a wrong frame are still refused (wrong_frame).
 """
 
 from __future__ import annotations
@@ -263,3 +264,24 @@ def test_an_intruder_is_rejected_counted_named_and_changes_nothing(runs, case):
     assert (injected_dir / spec['csv']).read_bytes() == (clean_dir / spec['csv']).read_bytes()
     assert _bag_messages(injected_dir, spec['topic']) == _bag_messages(clean_dir, spec['topic'])
     assert len(_bag_messages(clean_dir, spec['topic'])) == results['ticks']
+
+
+@pytest.mark.ros
+@pytest.mark.timeout(600)
+def test_a_command_in_a_wrong_frame_is_rejected_and_counted(tmp_path, ros_domain):
+    """With the plant open to any sender (command_sender '*', as for commands by hand), the
+    intruder's commands in frame 'not_a_frame!!' (every other one) are still refused: counted
+    wrong_frame, logged with the frame, and the run is ok_with_warnings."""
+    spec = CASES['detumble']
+    proc, said = _run_with_intruder(_detumble_scenario(tmp_path), tmp_path / 'open',
+                                    spec['overrides'] + ["attitude_plant.command_sender='*'"], ros_domain.env())
+    assert proc.returncode == 0, (proc.stderr[-3000:], said)
+    sent = int(said.split('sent ')[1].split(' dipole')[0])
+    results = _results(tmp_path / 'open')
+    entry = results['health']['attitude_plant']
+    assert results['status'] == 'ok_with_warnings'
+    # (a second sender's commands may also come after the plant moved on: stale)
+    assert entry['warnings']['wrong_frame'] == sent // 2 and set(entry['warnings']) <= {'wrong_frame', 'stale'}
+    assert entry['counts']['wrong_sender'] == 0
+    log = (tmp_path / 'open' / 'logs' / 'attitude_plant.log').read_text()
+    assert "header.frame_id 'not_a_frame!!', expected 'body'" in log
