@@ -102,7 +102,8 @@ def test_campaign_runs_are_the_single_runs_and_resume(tmp_path, ros_env):
     document = json.loads((out / 'campaign.json').read_text())
     runs = {r['name']: r for r in document['runs']}
     assert sorted(runs) == ['3-1.0e-4--1.0', '3-1.0e-4-0.002', '3-2.0e-4--1.0', '3-2.0e-4-0.002']
-    assert document['counts'] == {'planned': 4, 'finished': 4, 'ok': 2, 'failed': 2, 'skipped': 0}
+    assert document['counts'] == {'planned': 4, 'finished': 4, 'ok': 2, 'ok_with_warnings': 0, 'failed': 2,
+                                  'skipped': 0}
     bad = runs['3-2.0e-4--1.0']
     assert bad['status'] == 'failed' and 'plant' in bad['failure_reason']
     assert document['engine'] == 'dask' and document['workers'] == 2
