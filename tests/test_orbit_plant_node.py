@@ -200,7 +200,8 @@ def fly(tmp_path, env, domain_id, step_s, plan, end_s=300.0, tag='run', plant_pa
     log_dir.mkdir()
     commander = Commander(domain_id, plan)
     commands = {
-        'orbit_plant': [executable('orbit_plant', 'orbit_plant'), '--ros-args', '-p', 'use_sim_time:=true']
+        'orbit_plant': [executable('orbit_plant', 'orbit_plant'), '--ros-args', '-p', 'use_sim_time:=true',
+                        '-p', 'command_sender:=commander']   # this test's node commands the plant
         + [a for p in plant_params for a in ('-p', p)],
         'sim_clock': [executable('gnc_sim', 'sim_clock'), '--ros-args', '-p', 'use_sim_time:=true',
                       '-p', 'mode:=lockstep', '-p', f'step_s:={step_s}', '-p', f'end_s:={end_s}',

@@ -151,6 +151,13 @@ def declare_control_period_after_ns(node: Node, period_ns: int) -> int:
     return after_ns
 
 
+def declare_phase_sender(node: Node) -> str:
+    """``phase_sender``: the only node whose /mission/phase is taken for the control-period switch
+    (``control_period_after_detumble_s``; gnc_sim.authority)."""
+    from gnc_sim import authority
+    return authority.declare_commander(node, 'phase_sender', 'mission_manager', '/mission/phase')
+
+
 def declare_saturation(node: Node) -> tuple[float, str]:
     limit = lockstep.number('max_dipole_am2', get(
         node, 'max_dipole_am2', 2.0, 'Saturation of each magnetorquer coil [A m^2] (paper: 2)'),

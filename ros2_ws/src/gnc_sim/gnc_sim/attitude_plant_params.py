@@ -69,6 +69,7 @@ def plant_config(node) -> dict:
     limit, mode = params.declare_saturation(node)
     period_ns = params.declare_control_period_ns(node)
     after_ns = params.declare_control_period_after_ns(node, period_ns)
+    phase_sender = params.declare_phase_sender(node)
     step_angle = lockstep.number('step_angle_rad', params.get(
         node, 'step_angle_rad', 0.1,
         'RK4 sub-step as a rotation angle: h = step_angle_rad / |omega| (at most max_step_s); '
@@ -99,7 +100,7 @@ def plant_config(node) -> dict:
                                                                 '(the duty windows follow one period)')
     return dict(inertia=inertia, omega0=np.array(omega0), q0=np.array(q_raw), orbit=orbit,
                 max_dipole=limit, saturation=mode, control_period_ns=period_ns,
-                control_period_after_ns=after_ns,
+                control_period_after_ns=after_ns, phase_sender=phase_sender,
                 step_angle=step_angle, max_step=max_step, orbit_source=source,
                 orbit_state_topic=topic, spacecraft=spacecraft,
                 orbit_state_period_ns=orbit_period_ns, orbit_constants=constants, **sensing)

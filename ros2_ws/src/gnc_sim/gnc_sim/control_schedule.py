@@ -6,7 +6,27 @@ from __future__ import annotations
 
 from gnc_core.detumble import sampled
 
-from . import lockstep
+from . import authority, lockstep
+
+PHASE_TOPIC = '/mission/phase'
+
+
+def subscribe_phase(node, phase_sender: str, on_phase):
+    """The node's /mission/phase subscription for the switch, taking the phase only from
+    ``phase_sender`` (the mission manager): another sender's phase is rejected and counted
+    (``wrong_sender`` in the node's ``health``), never acted on."""
+    from gnc_msgs.msg import MissionPhase
+
+    def on_message(msg, accepted: bool, sender: str) -> None:
+        if not accepted:
+            node.health.reject('wrong_sender', f'mission phase {msg.name!r} on {PHASE_TOPIC} from {sender!r} '
+                                               f'rejected: only {phase_sender!r} sets the phase (parameter '
+                                               'phase_sender)', sender)
+            return
+        on_phase(msg)
+
+    return authority.AuthorizedSubscription(node, MissionPhase, PHASE_TOPIC, lockstep.DATA_QOS, phase_sender,
+                                            on_message)
 
 
 def switch_from_phase(node, schedule: sampled.ControlSchedule, phase_msg, period_ns: int) -> int:
