@@ -329,7 +329,8 @@ def test_a_huge_burn_with_the_limits_off_ends_the_run_at_the_impact(tmp_path, fa
     """Limits off, a burn that stops the servicer: it falls, and at the first tick below 100 km the
     plant logs one line and exits 5; the run fails naming the servicer and the sim time, with
     results.json, the CSVs up to the impact and the figures of what was flown."""
-    path = coast_scenario(tmp_path, end_s=2000.0, step_s=5.0, thrust_limit='none', delta_v_limit='none')
+    path = coast_scenario(tmp_path, end_s=2000.0, step_s=5.0, thrust_limit='none', delta_v_limit='none',
+                          command_sender='*')     # this test's injector commands the plant by hand
     document = yaml.safe_load(path.read_text())
     document['scenario']['record'].append({'topic': '/servicer/applied_burn', 'type': 'gnc_msgs/msg/ImpulseCommand'})
     path.write_text(yaml.safe_dump(document, sort_keys=False))

@@ -155,7 +155,10 @@ def declare_phase_sender(node: Node) -> str:
     """``phase_sender``: the only node whose /mission/phase is taken for the control-period switch
     (``control_period_after_detumble_s``; gnc_sim.authority)."""
     from gnc_sim import authority
-    return authority.declare_commander(node, 'phase_sender', 'mission_manager', '/mission/phase')
+    return authority.check_commander('phase_sender', get(
+        node, 'phase_sender', 'mission_manager',
+        "Command authority: the only node whose messages on /mission/phase are taken (its node name, "
+        "or /namespace/name); '*' takes any sender (e.g. ros2 topic pub by hand)"))
 
 
 def declare_saturation(node: Node) -> tuple[float, str]:
