@@ -127,9 +127,11 @@ _NUMERIC_CASTS = {'float': 'float', 'double': 'float', 'int8': 'int', 'uint8': '
 _PLAIN_SCALARS = {'boolean', 'string', 'wstring'}
 
 
-def _columns(msg_type, expr: str, key: str, out: list[tuple[str, str]]) -> bool:
+def _columns(msg_type, expr: str, key: str, out: list[tuple[str, str]],
+             bases: dict[str, str] | None = None) -> bool:
     """Append (column, Python expression) for every leaf of ``msg_type`` reached by ``expr``, in
-    ``flatten``'s order; False for a type it does not cover (sequences, octet/char fields)."""
+    ``flatten``'s order (``bases``: column -> its field type); False for a type it does not cover
+    (sequences, octet/char fields)."""
     for name, type_name in msg_type.get_fields_and_field_types().items():
         base, _, size = type_name.partition('[')
         count = int(size[:-1]) if size else None
@@ -143,10 +145,13 @@ def _columns(msg_type, expr: str, key: str, out: list[tuple[str, str]]) -> bool:
             elif base in _PLAIN_SCALARS:
                 out.append((column, element_expr))
             elif '/' in base:
-                if not _columns(import_message_type(base), element_expr, f'{column}.', out):
+                if not _columns(import_message_type(base), element_expr, f'{column}.', out, bases):
                     return False
+                continue
             else:
                 return False
+            if bases is not None:
+                bases[column] = base
     return True
 
 
@@ -162,6 +167,32 @@ def flattener(msg_type) -> Callable[[Any], dict[str, Any]]:
     namespace: dict[str, Any] = {'float': float, 'int': int}
     exec(compile(source, f'<flattener {msg_type.__name__}>', 'exec'), namespace)  # noqa: S102
     return namespace['read']
+
+
+def _from_text(text: str) -> Any:
+    """A CSV cell of a column of unknown type: int, float, bool or the string."""
+    if text in ('True', 'False'):
+        return text == 'True'
+    for cast in (int, float):
+        try:
+            return cast(text)
+        except ValueError:
+            pass
+    return text
+
+
+def row_reader(msg_type) -> Callable[[dict[str, str]], dict[str, Any]]:
+    """The inverse of :func:`flattener` on a CSV row of strings: each column back to its field's
+    Python type (``repr`` of a float and ``str`` of an int read back exactly, booleans as
+    ``True``/``False``), so a row read from the file equals the row that was written. Types with
+    variable-length fields read each cell as int, float, bool or string."""
+    columns: list[tuple[str, str]] = []
+    bases: dict[str, str] = {}
+    if not _columns(msg_type, 'msg', '', columns, bases):
+        return lambda row: {k: _from_text(v) for k, v in row.items()}
+    casts = {c: (float if _NUMERIC_CASTS.get(b) == 'float' else int if b in _NUMERIC_CASTS
+                 else (lambda v: v == 'True') if b == 'boolean' else str) for c, b in bases.items()}
+    return lambda row: {k: casts[k](v) if k in casts else _from_text(v) for k, v in row.items()}
 
 
 def stamp_ns(msg: Any) -> int:

@@ -39,7 +39,7 @@ class CsvSink:
 
     def __init__(self, path: Path) -> None:
         self.path = path
-        self.rows: list[dict[str, Any]] = []
+        self.rows = 0                # rows written (kept on disk only: memory stays flat in a long run)
         self.dropped_columns: set[str] = set()
         self._handle = open(path, 'w', newline='')
         self._writer: csv.DictWriter | None = None
@@ -55,7 +55,13 @@ class CsvSink:
         if row.keys() != self._columns:           # the usual row has exactly the header's keys
             self.dropped_columns |= row.keys() - self._columns
         self._writer.writerow(row)
-        self.rows.append(row)
+        self.rows += 1
+
+    def read_back(self, msg_type) -> list[dict[str, Any]]:
+        """Every row written, read from the file with each column's type (msgconv.row_reader)."""
+        self.flush()
+        parse = msgconv.row_reader(msg_type)
+        return [parse(row) for row in read_csv(self.path)] if self.rows else []
 
     def flush(self) -> None:
         if not self._handle.closed:
@@ -334,8 +340,10 @@ class Recorder:
         self.bags[route.bag].write(route.channel, log_ns, data)
 
     def records(self) -> dict[str, list[dict[str, Any]]]:
-        """{topic: rows} of everything recorded (the ``records`` argument of figures)."""
-        return {topic: sink.rows for topic, sink in self.sinks.items()}
+        """{topic: rows} of everything recorded (the ``records`` argument of figures), read back
+        from the CSVs with their field types: the recorder keeps no rows in memory."""
+        return {topic: sink.read_back(self.routes[topic].msg_type) if sink.rows else []
+                for topic, sink in self.sinks.items()}
 
     def bag_summaries(self) -> dict[str, dict[str, Any]]:
         """results.json's ``bags``: {'bag': {...}, 'wall': {...}} (bag.Bag.summary)."""

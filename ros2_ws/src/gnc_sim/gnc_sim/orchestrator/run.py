@@ -551,7 +551,7 @@ class _Run:
         if recorder is not None:
             self._tick_facts(recorder)
             facts.records = {t: {'type': recorder.types[t], 'csv': s.path.relative_to(self.out).as_posix(),
-                                 'rows': len(s.rows), 'durability': recorder.durability[t]}
+                                 'rows': s.rows, 'durability': recorder.durability[t]}
                              for t, s in recorder.sinks.items()}
             facts.bags = recorder.bag_summaries()
             facts.warnings = recorder.warnings()
