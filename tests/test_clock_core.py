@@ -133,6 +133,56 @@ def test_timeout_names_the_participant_and_the_tick():
     assert clock.acknowledge('controller', 100_000_000) == core.IGNORED
 
 
+def _at_tick_one(**overrides) -> ClockCore:
+    """A clock whose tick 1 (t = 0.1 s) is out, after plant and controller acknowledged tick 0."""
+    clock = ClockCore(make(ack_timeout_s=2.0, **overrides))
+    clock.publish(0.0)
+    for p in ('plant', 'controller'):
+        clock.acknowledge(p, 0)
+    clock.publish(1.0)
+    return clock
+
+
+def test_a_participant_parked_on_the_late_ones_data_is_not_named_late():
+    # The plant is stopped (no note); the controller parked at t = 0.1 s on the state of 0.1 s.
+    clock = _at_tick_one()
+    assert clock.note_parked('controller', 100_000_000, 100_000_000)
+    error = clock.check_timeout(3.5)
+    assert error == ("participant 'plant' did not acknowledge tick t=0.100000000 s within 2.0 s;"
+                     " 'controller' (an input stamped t=0.100000000 s) waits for it, parked")
+    assert clock.late == ['plant'] and clock.waiting_for() == ['controller', 'plant']
+
+
+def test_a_participant_parked_on_an_earlier_ticks_input_is_late_itself():
+    # Both parked: the plant on the command of t = 0 (sent before the controller acknowledged
+    # tick 0, so the plant is the one not processing), the controller on the state of t = 0.1.
+    clock = _at_tick_one()
+    clock.note_parked('plant', 100_000_000, 0)
+    clock.note_parked('controller', 100_000_000, 100_000_000)
+    clock.check_timeout(3.5)
+    assert clock.late == ['plant']
+
+
+def test_when_everyone_overdue_is_parked_all_are_named():
+    clock = _at_tick_one()
+    clock.note_parked('plant', 100_000_000, 100_000_000)
+    clock.note_parked('controller', 100_000_000, 100_000_000)
+    error = clock.check_timeout(3.5)
+    assert clock.late == ['controller', 'plant']
+    assert error == ("participants 'controller', 'plant' did not acknowledge tick "
+                     't=0.100000000 s within 2.0 s')
+
+
+def test_parked_notes_of_other_ticks_and_names_do_not_excuse():
+    clock = _at_tick_one()
+    assert clock.note_parked('controller', 0, 0)             # an old tick: not this one
+    assert not clock.note_parked('intruder', 100_000_000, 100_000_000)
+    assert not clock.note_parked('plant', 200_000_000, 200_000_000)   # not published yet
+    clock.check_timeout(3.5)
+    assert clock.late == ['controller', 'plant']
+    assert core.late_participants({'plant'}, 5, {}) == (['plant'], {})
+
+
 def test_several_overdue_participants_are_all_named():
     clock = ClockCore(make(startup_timeout_s=5.0))
     clock.publish(0.0)

@@ -163,7 +163,7 @@ def test_a_stalled_participant_is_named_and_the_clock_exits_3(tmp_path, ros_env,
             procs.log('plant')
 
 
-def test_a_crashing_participant_exits_7_and_the_clock_names_who_it_waits_for(
+def test_a_crashing_participant_exits_7_and_the_clock_names_it_not_who_waits_for_it(
         tmp_path, ros_env, probe_factory):
     probe = probe_factory()
     with Processes(tmp_path, ros_env) as procs:
@@ -173,9 +173,43 @@ def test_a_crashing_participant_exits_7_and_the_clock_names_who_it_waits_for(
                             *clock_args(3.0, 'plant,controller', 'ack_timeout_s:=2.0'))
         probe.spin_until(lambda: clock.poll() is not None, 30.0, 'the clock to give up')
         assert plant.poll() == 7 and clock.returncode == 3
-        # The controller waits for the state the plant never sent: both are named.
-        assert ("participants 'controller', 'plant' did not acknowledge tick "
-                't=0.300000000 s') in procs.log('sim_clock')
+        # The controller waits, parked, for the state the plant never sent: the plant is named.
+        assert ("participant 'plant' did not acknowledge tick t=0.300000000 s within 2.0 s; "
+                "'controller' (an input stamped t=0.300000000 s) waits for it, parked") in \
+            procs.log('sim_clock')
+        assert procs.log('plant').rstrip().endswith(
+            'exiting with code 7: fault injection: fault_crash_at_s reached at t=0.300000000 s')
+        assert 'Traceback' not in procs.log('sim_clock')
+        assert procs.log('sim_clock').rstrip().endswith(
+            "exiting with code 3: participant 'plant' did not acknowledge tick t=0.300000000 s "
+            "within 2.0 s; 'controller' (an input stamped t=0.300000000 s) waits for it, parked")
+
+
+def test_a_plant_stopped_longer_than_the_timeout_is_named_not_the_controller_waiting_on_it(
+        tmp_path, ros_env, probe_factory):
+    import os
+    import signal
+    probe = probe_factory()
+    with Processes(tmp_path, ros_env) as procs:
+        plant = procs.start('plant', 'demo_plant')
+        procs.start('controller', 'demo_controller')
+        clock = procs.start('sim_clock', 'sim_clock',
+                            *clock_args(100000.0, 'plant,controller', 'ack_timeout_s:=2.0'))
+        probe.spin_until(lambda: probe.status is not None and probe.status.ticks > 20, 60.0,
+                         '20 ticks')
+        os.kill(plant.pid, signal.SIGSTOP)      # the controller then waits, parked, for its state
+        try:
+            probe.spin_until(lambda: clock.poll() is not None, 30.0, 'the clock to give up')
+            probe.spin_until(lambda: probe.status.error, 5.0, 'the final ClockStatus')
+        finally:
+            os.kill(plant.pid, signal.SIGCONT)
+        assert clock.returncode == 3
+        assert list(probe.status.late) == ['plant'], probe.status
+        assert probe.status.error.startswith("participant 'plant' did not acknowledge tick t=")
+        assert set(probe.status.waiting_for) <= {'plant', 'controller'}
+        log = procs.log('sim_clock')
+        assert 'Traceback' not in log and log.rstrip().splitlines()[-1].endswith(
+            f'exiting with code 3: {probe.status.error}')
 
 
 def test_pause_step_and_resume(tmp_path, ros_env, probe_factory):

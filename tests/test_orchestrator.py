@@ -220,6 +220,36 @@ def test_a_frozen_clock_is_caught_as_a_stall(tmp_path, ros_env):
     assert_no_node_survives(results_of(out))
 
 
+def test_a_plant_stopped_longer_than_the_timeout_fails_the_run_naming_the_plant(tmp_path,
+                                                                             ros_env):
+    path = scenario(tmp_path, end_s=100000.0, sim_clock={'ack_timeout_s': 2.0})
+    out = tmp_path / 'run'
+    proc = subprocess.Popen([sys.executable, '-m', 'gnc_sim.orchestrator', 'run', str(path),
+                             '--out', str(out), '--no-progress'], env=ros_env,
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    try:
+        csv = out / TOPICS['/demo/attitude_state']
+        deadline = time.monotonic() + 60
+        while not (csv.exists() and csv_rows(csv) > 10) and time.monotonic() < deadline:
+            time.sleep(0.1)
+        os.kill(pid_of(str(out / 'params' / 'plant.yaml')), signal.SIGSTOP)
+        _, stderr = proc.communicate(timeout=60)
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+            proc.wait()
+    assert proc.returncode == 1, stderr[-2000:]
+    results = results_of(out)
+    failure = results['failure']
+    assert (failure['culprit'], failure['kind'], failure['log']) == \
+        ('plant', 'ack_timeout', 'logs/plant.log'), failure
+    assert "run failed: participant 'plant' did not acknowledge tick" in stderr
+    clock_log = (out / 'logs' / 'sim_clock.log').read_text()
+    assert 'Traceback' not in clock_log and 'FATAL' not in clock_log
+    assert csv_rows(csv) == results['records']['/demo/attitude_state']['rows'] > 10
+    assert_no_node_survives(results)
+
+
 def test_a_running_run_says_where_it_is_and_env_sh_puts_a_shell_on_its_domain(tmp_path, ros_env):
     out = tmp_path / 'run'
     proc = subprocess.Popen([sys.executable, '-m', 'gnc_sim.orchestrator', 'run', 'demo', '--out', str(out),

@@ -43,6 +43,15 @@ def test_the_clock_naming_a_participant_makes_it_the_culprit():
     assert 'did not acknowledge' in outcome.reason
 
 
+def test_the_late_participant_is_the_culprit_not_those_parked_on_its_data():
+    status = {'error': "participant 'plant' did not acknowledge tick t=3.2 s within 2.0 s; "
+                       "'controller' (an input stamped t=3.2 s) waits for it, parked",
+              'waiting_for': ['controller', 'plant'], 'late': ['plant']}
+    outcome = verdict(observe(status=status, clock_exit='code 3', clock_exit_code=3))
+    assert (outcome.culprit, outcome.kind, outcome.log_node) == \
+        ('plant', supervise.ACK_TIMEOUT, 'plant')
+
+
 def test_a_clock_timeout_without_its_status_waits_for_it_then_blames_the_clock():
     assert verdict(observe(clock_exit='code 3', clock_exit_code=3,
                            status_grace_over=False)) is None

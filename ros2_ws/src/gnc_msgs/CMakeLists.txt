@@ -15,6 +15,7 @@ rosidl_generate_interfaces(${PROJECT_NAME}
   "msg/DipoleCommand.msg"
   "msg/GuidanceStatus.msg"
   "msg/TickAck.msg"
+  "msg/TickParked.msg"
   "msg/ClockStatus.msg"
   "msg/MissionPhase.msg"
   "msg/GuidanceTiming.msg"

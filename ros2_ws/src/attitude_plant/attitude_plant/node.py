@@ -170,6 +170,7 @@ class AttitudePlant(Node):
         if command is not None and command[0] == self.model.t_ns:
             self._hold(*command)
         elif self._needs_command():
+            self.participant.parked_on(self.model.t_ns)   # the command of the previous instant
             return False
         self._step()
         return True

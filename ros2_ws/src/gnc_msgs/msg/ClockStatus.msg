@@ -13,5 +13,9 @@ bool paused
 bool finished
 # Lockstep: participants that have not yet acknowledged the last tick.
 string[] waiting_for
+# Lockstep, once a timeout ended the run: the participants named as late (those of waiting_for
+# that were not parked waiting for an input of this tick, i.e. for the late ones' data; all of
+# waiting_for when every one of them was parked). Empty otherwise.
+string[] late
 # Empty while healthy; otherwise why the clock stopped (e.g. an acknowledgement timeout).
 string error

@@ -36,6 +36,7 @@ from gnc_sim.clock import core as clock_core
 from gnc_sim.clock.core import NS_PER_S, format_time  # noqa: F401  (re-exported for nodes)
 CLOCK_TOPIC = '/clock'
 ACK_TOPIC = '/clock/ack'
+PARKED_TOPIC = '/clock/parked'
 STATUS_TOPIC = '/clock/status'
 PAUSE_SERVICE = '/clock/pause'
 RESUME_SERVICE = '/clock/resume'
@@ -150,14 +151,17 @@ def time_msg(t_ns: int, msg=None):
     return msg
 
 
-def request_exit(node: Node, code: int) -> None:
+def request_exit(node: Node, code: int, reason: str | None = None) -> None:
     """End ``node``'s process with ``code`` after the current callback returns.
 
-    Under ``spin_node`` (one node per process) the loop notices and exits quietly. A node built
-    by someone else (the orchestrator's ``--in-process`` mode) gets ``SystemExit(code)`` raised
-    from the callback, which that executor's caller handles.
+    Under ``spin_node`` (one node per process) the loop notices and ``run_node`` logs one line
+    saying why (``reason``, else what the code means) and exits. A node built by someone else
+    (the orchestrator's ``--in-process`` mode) gets ``SystemExit(code)`` raised from the
+    callback, which that executor's caller handles.
     """
     node._gnc_exit_code = code
+    if reason:
+        node._gnc_exit_reason = reason
     done = getattr(node, '_gnc_exit_future', None)
     if done is None:
         raise SystemExit(code)
@@ -190,7 +194,7 @@ class LockstepParticipant:
 
     def __init__(self, node: Node, on_tick: Callable[[int], bool],
                  name: str | None = None) -> None:
-        from gnc_msgs.msg import TickAck
+        from gnc_msgs.msg import TickAck, TickParked
         from rosgraph_msgs.msg import Clock
         self.node = node
         self.on_tick = on_tick
@@ -224,9 +228,12 @@ class LockstepParticipant:
         self.refused = 0                       # ticks refused (clock went backwards)
         self._refusing = False                 # in a run of refused ticks (log its first)
         self._ack = TickAck(participant=self.name)
+        self._parked = TickParked(participant=self.name)
+        self._input_ns: int | None = None      # parked_on() of the tick in on_tick
         self._warned_overrun = False
         self._stall_logged = False
         self._ack_pub = node.create_publisher(TickAck, ACK_TOPIC, ACK_QOS)
+        self._parked_pub = node.create_publisher(TickParked, PARKED_TOPIC, ACK_QOS)
         self._clock_sub = node.create_subscription(Clock, CLOCK_TOPIC, self._on_clock, CLOCK_QOS)
 
     def _on_clock(self, msg) -> None:
@@ -249,15 +256,33 @@ class LockstepParticipant:
             self.node.get_logger().error(
                 f'fault injection: crashing at t={format_time(t_ns)} s (exit code '
                 f'{EXIT_FAULT_CRASH})')
-            request_exit(self.node, EXIT_FAULT_CRASH)
+            request_exit(self.node, EXIT_FAULT_CRASH,
+                         f'fault injection: fault_crash_at_s reached at t={format_time(t_ns)} s')
             return
         self.last_tick_ns = t_ns
         self.ticks += 1
         self._refusing = False
+        self._input_ns = None
         if self.on_tick(t_ns):
             self._finish(t_ns)
         elif self.last_tick_ns == t_ns and self.acked_ns != t_ns:
             self.pending_ns = t_ns
+            self._send_parked(t_ns)
+
+    def parked_on(self, input_ns: int) -> None:
+        """Called by ``on_tick`` before it returns False: the parked tick waits for an input
+        stamped ``input_ns`` (default: the tick itself, e.g. a controller waiting for the state of
+        this tick; a plant waiting for the previous tick's command says that tick). The clock
+        uses it to name the participant that is actually late (docs/clock-protocol.md)."""
+        self._input_ns = int(input_ns)
+
+    def _send_parked(self, t_ns: int) -> None:
+        """Tell the clock this tick is parked waiting for an input (TickParked)."""
+        msg = self._parked
+        msg.stamp.sec, msg.stamp.nanosec = divmod(t_ns, NS_PER_S)
+        input_ns = t_ns if self._input_ns is None else self._input_ns
+        msg.input_stamp.sec, msg.input_stamp.nanosec = divmod(input_ns, NS_PER_S)
+        self._parked_pub.publish(msg)
 
     def ack(self, t_ns: int) -> bool:
         """Acknowledge a deferred tick; False (and nothing sent) if ``t_ns`` is not the newest."""
@@ -362,9 +387,44 @@ def spin_node(node: Node, executor=None, interrupted_code: int = EXIT_OK) -> int
             executor.spin_until_future_complete(done, timeout_sec=SPIN_TIMEOUT_S)
     except SystemExit as exc:
         return exc.code if isinstance(exc.code, int) else EXIT_ERROR
-    except (KeyboardInterrupt, ExternalShutdownException):
+    except KeyboardInterrupt:
+        node._gnc_exit_reason = 'stopped by SIGINT (Ctrl-C)'
         return interrupted_code
-    return done.result() if done.done() else interrupted_code
+    except ExternalShutdownException:
+        node._gnc_exit_reason = 'stopped by SIGTERM or SIGINT (ROS shut down)'
+        return interrupted_code
+    if done.done():
+        return done.result()
+    node._gnc_exit_reason = 'stopped: ROS shut down (SIGINT or SIGTERM)'
+    return interrupted_code
+
+
+# What an exit code means, for the one line a node logs as it exits (docs/clock-protocol.md).
+EXIT_MEANINGS = {
+    EXIT_OK: 'done',
+    EXIT_ERROR: 'an unexpected error (traceback above)',
+    EXIT_BAD_PARAMETER: 'a bad parameter',
+    EXIT_ACK_TIMEOUT: 'a lockstep acknowledgement timeout',
+    EXIT_FAULT_CRASH: 'fault injection (fault_crash_at_s)',
+    EXIT_INTERRUPTED: 'interrupted before the end (SIGINT or SIGTERM)',
+}
+
+
+def exit_line(code: int, reason: str | None) -> str:
+    """The one line a node logs as it exits: ``exiting with code 3: <why>``."""
+    return f'exiting with code {code}: {reason or EXIT_MEANINGS.get(code, "see above")}'
+
+
+def _quiet_stop_signals() -> None:
+    """From here on SIGINT and SIGTERM are ignored: the process is already ending, and one
+    arriving during the clean-up (the orchestrator stops every node as soon as a run fails, maybe
+    while this one is ending by itself) would end it in a KeyboardInterrupt traceback instead."""
+    import signal
+    for signum in (signal.SIGINT, signal.SIGTERM):
+        try:
+            signal.signal(signum, signal.SIG_IGN)
+        except (ValueError, OSError):   # not the main thread
+            pass
 
 
 def run_node(node_class: type, args: Iterable[str] | None = None,
@@ -391,11 +451,27 @@ def run_node(node_class: type, args: Iterable[str] | None = None,
             code = spin_node(node, interrupted_code=interrupted_code)
     except KeyboardInterrupt:
         code = interrupted_code
-    finally:
         if node is not None:
+            node._gnc_exit_reason = 'stopped by SIGINT (Ctrl-C)'
+    finally:
+        _quiet_stop_signals()
+        if node is not None:
+            _log_exit(node, code)
             node.destroy_node()
         rclpy.try_shutdown()
     sys.exit(code)
+
+
+def _log_exit(node: Node, code: int) -> None:
+    """One line saying why the node exits (an error for a failure code, info otherwise)."""
+    line = exit_line(code, getattr(node, '_gnc_exit_reason', None))
+    try:
+        if code in (EXIT_OK, EXIT_INTERRUPTED):
+            node.get_logger().info(line)
+        else:
+            node.get_logger().error(line)
+    except Exception:  # noqa: BLE001  (logging after a shutdown must not hide the exit)
+        print(f'[{node.get_name()}]: {line}', file=sys.stderr, flush=True)
 
 
 def _node_name(node_class: type, argv: list[str]) -> str:

@@ -430,7 +430,7 @@ class NmpcGuidanceNode(Node):
         if decision.kind == mission.KIND_DESIGN:
             if decision.fallback:
                 self.get_logger().error(f'mission failed: {decision.message}')
-                self._exit_after_delivery(EXIT_MISSION_FAILED)
+                self._exit_after_delivery(EXIT_MISSION_FAILED, f'mission failed: {decision.message}')
                 return
             self.get_logger().info(
                 f'reference designed online at t={decision.feedback_time:.3f} s in {decision.solve_wall_time:.2f} s: '
@@ -451,12 +451,12 @@ class NmpcGuidanceNode(Node):
         else:
             self.get_logger().info(text)
 
-    def _exit_after_delivery(self, code: int) -> None:
+    def _exit_after_delivery(self, code: int, reason: str) -> None:
         """End the process once the last status has reached its subscribers (up to 1 s), so that the
         mission manager and the recorder have the reason."""
         from rclpy.duration import Duration
         self._status_pub.wait_for_all_acked(Duration(seconds=1))
-        lockstep.request_exit(self, code)
+        lockstep.request_exit(self, code, reason)
 
     # --- input --------------------------------------------------------------------------------------
     def _reject(self, text: str) -> None:

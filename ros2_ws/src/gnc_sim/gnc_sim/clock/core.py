@@ -259,11 +259,51 @@ def due_participants(t_ns: int, start_ns: int, periods: Mapping[str, int]) -> li
                   if is_due(t_ns, period, first=t_ns == start_ns))
 
 
-def describe_timeout(waiting: list[str], t_ns: int, timeout_s: float) -> str:
-    """"participant 'controller' did not acknowledge tick t=12.300000000 s within 10.0 s"."""
-    names = ', '.join(f"'{n}'" for n in waiting)
-    who = f'participant {names}' if len(waiting) == 1 else f'participants {names}'
-    return f'{who} did not acknowledge tick t={format_time(t_ns)} s within {timeout_s:.1f} s'
+def _quoted(names: list[str]) -> str:
+    return ', '.join(f"'{n}'" for n in names)
+
+
+def describe_timeout(waiting: list[str], t_ns: int, timeout_s: float,
+                     excused: Mapping[str, int] | None = None) -> str:
+    """"participant 'controller' did not acknowledge tick t=12.300000000 s within 10.0 s".
+
+    ``waiting`` are the participants named as late; ``excused`` (name -> stamp of the input it
+    is parked on) those also overdue but parked waiting for the data of the late ones, said after.
+    """
+    who = f'participant {_quoted(waiting)}' if len(waiting) == 1 else \
+        f'participants {_quoted(waiting)}'
+    text = f'{who} did not acknowledge tick t={format_time(t_ns)} s within {timeout_s:.1f} s'
+    if excused:
+        parked = ', '.join(f"'{n}' (an input stamped t={format_time(s)} s)"
+                           for n, s in sorted(excused.items()))
+        verb = 'waits' if len(excused) == 1 else 'wait'
+        text += f'; {parked} {verb} for it, parked'
+    return text
+
+
+def late_participants(waiting: set[str] | list[str], t_ns: int,
+                      parked: Mapping[str, tuple[int, int]]) -> tuple[list[str], dict[str, int]]:
+    """Who is actually late at the tick ``t_ns``: (late, excused), from the overdue ``waiting``.
+
+    ``parked``: participant -> (tick, input stamp) of its last parked note (``TickParked``): it
+    received that tick and waits for an input stamped so. A participant parked at this tick on an
+    input of this tick waits for the work of another participant due at it: it is excused if
+    someone overdue is not excused (the late one, whose data it waits for). A participant not
+    parked (busy, stopped, crashed, or the tick never reached it) is late, and so is one parked
+    on an input of an earlier tick: every participant has finished that tick, so the input was
+    sent (it is not being processed). When every overdue participant is excused (a cycle, or a
+    node stuck after its input came) all of them are named: nobody is singled out on a guess.
+    """
+    late, excused = [], {}
+    for name in sorted(waiting):
+        note = parked.get(name)
+        if note is not None and note[0] == t_ns and note[1] >= t_ns:
+            excused[name] = note[1]
+        else:
+            late.append(name)
+    if not late:
+        return sorted(excused), {}
+    return late, excused
 
 
 class ClockCore:
@@ -281,6 +321,9 @@ class ClockCore:
         self.finished = False
         self.error = ''
         self.waiting: set[str] = set()
+        # lockstep: participant -> (tick, input stamp) of its newest parked note (TickParked)
+        self.parked: dict[str, tuple[int, int]] = {}
+        self.late: list[str] = []    # once timed out: the participants named as late
         # lockstep: sim time [ns] of the next tick each participant must be waited for (from its
         # last acknowledgement's next_due; every participant is due at tick 0)
         self.next_due: dict[str, int] = {p: config.start_ns for p in config.participants}
@@ -438,8 +481,20 @@ class ClockCore:
             self.config.ack_timeout_s
         if now_s - self.sent_at_s <= limit:
             return None
-        self.error = describe_timeout(self.waiting_for(), self.last_ns, limit)
+        self.late, excused = late_participants(self.waiting, self.last_ns, self.parked)
+        self.error = describe_timeout(self.late, self.last_ns, limit, excused)
         return self.error
+
+    def note_parked(self, participant: str, t_ns: int, input_ns: int) -> bool:
+        """A participant says it received the tick ``t_ns`` and is parked waiting for an input
+        stamped ``input_ns``; False (ignored) for a name not declared or a tick not published."""
+        last = self.last_ns
+        if participant not in self.config.participants or last is None or t_ns > last:
+            return False
+        previous = self.parked.get(participant)
+        if previous is None or previous[0] <= t_ns:
+            self.parked[participant] = (t_ns, input_ns)
+        return True
 
     # -- pause, resume, step ----------------------------------------------------------------
 

@@ -109,7 +109,7 @@ class SimClock(Node):
             self.set_parameters([Parameter('use_sim_time', Parameter.Type.BOOL, False)])
 
     def _make_interfaces(self) -> None:
-        from gnc_msgs.msg import ClockStatus, TickAck
+        from gnc_msgs.msg import ClockStatus, TickAck, TickParked
         from gnc_msgs.srv import StepClock
         from rosgraph_msgs.msg import Clock
         from std_srvs.srv import Trigger
@@ -120,6 +120,8 @@ class SimClock(Node):
         self._status_type = ClockStatus
         if self.config.lockstep:
             self.create_subscription(TickAck, lockstep.ACK_TOPIC, self._on_ack,
+                                     lockstep.ACK_QOS)
+            self.create_subscription(TickParked, lockstep.PARKED_TOPIC, self._on_parked,
                                      lockstep.ACK_QOS)
         self.create_service(Trigger, lockstep.PAUSE_SERVICE, self._on_pause)
         self.create_service(Trigger, lockstep.RESUME_SERVICE, self._on_resume)
@@ -193,6 +195,11 @@ class SimClock(Node):
             self.get_logger().error(self.core.error)
             self._end(lockstep.EXIT_BAD_PARAMETER)
 
+    def _on_parked(self, msg) -> None:
+        """A participant parked a tick waiting for an input (names the right culprit)."""
+        self.core.note_parked(msg.participant, lockstep.stamp_to_ns(msg.stamp),
+                              lockstep.stamp_to_ns(msg.input_stamp))
+
     def _odd_ack(self, result: str, msg) -> None:
         t_ns = lockstep.stamp_to_ns(msg.stamp)
         if result == core.UNKNOWN and msg.participant not in self._unknown_warned:
@@ -240,6 +247,7 @@ class SimClock(Node):
         msg.paused = self.core.paused
         msg.finished = self.core.finished
         msg.waiting_for = self.core.waiting_for()
+        msg.late = list(self.core.late)
         msg.error = self.core.error
         self._status_pub.publish(msg)
         self._next_status_s = time.monotonic() + STATUS_PERIOD_S
@@ -268,7 +276,8 @@ class SimClock(Node):
         delivered = self._status_pub.wait_for_all_acked(zero) and \
             self._clock_pub.wait_for_all_acked(zero)
         if delivered or now_s > self._exit_deadline:
-            lockstep.request_exit(self, self._exit_code)
+            reason = self.core.error or ('the run finished' if self.core.finished else None)
+            lockstep.request_exit(self, self._exit_code, reason)
 
     # -- services ---------------------------------------------------------------------------
 

@@ -28,10 +28,11 @@ RECORD_DEPTH = 1000
 MAIN_BAG, WALL_BAG = 'bag', 'wall'     # the reproducible bag (<run>/bag), the wall one (<run>/wall/bag)
 CLOCK_TOPIC = '/clock'
 # Topics of the graph whose messages depend on wall timing, so they go to the wall bag: the
-# clock's periodic status and the acknowledgements (repeated when a tick is resent), the nodes'
-# log (wall-clock text and timing) and parameter events (sent at start-up, before or after the
-# recorder joined).
-WALL_TOPICS = frozenset({'/clock/status', '/clock/ack', '/rosout', '/parameter_events'})
+# clock's periodic status, the acknowledgements (repeated when a tick is resent) and parked
+# notes (sent when an input comes after its tick), the nodes' log (wall-clock text and timing)
+# and parameter events (sent at start-up, before or after the recorder joined).
+WALL_TOPICS = frozenset({'/clock/status', '/clock/ack', '/clock/parked', '/rosout',
+                         '/parameter_events'})
 
 
 class CsvSink:

@@ -37,7 +37,8 @@ from .supervise import Observation, Outcome
 # Types of the clock's own topics (known before the clock starts, so they can be recorded).
 CLOCK_TOPIC_TYPES = {'/clock': 'rosgraph_msgs/msg/Clock',
                      '/clock/status': 'gnc_msgs/msg/ClockStatus',
-                     '/clock/ack': 'gnc_msgs/msg/TickAck'}
+                     '/clock/ack': 'gnc_msgs/msg/TickAck',
+                     '/clock/parked': 'gnc_msgs/msg/TickParked'}
 RESUME_SERVICE = '/clock/resume'
 # What a paused start prints: how to go on (docs/clock-protocol.md, "Standard simulation control").
 PAUSED_HINT = ('clock paused at t={start} s (everything connected, tick 0 not yet published); '

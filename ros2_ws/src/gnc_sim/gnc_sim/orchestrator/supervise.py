@@ -92,7 +92,8 @@ def _clock_report(obs: Observation, when: str) -> Outcome | None:
     """The clock's final status carries the error (e.g. a participant that did not ack)."""
     status = obs.status or {}
     error = status.get('error') or ''
-    waiting = [w for w in status.get('waiting_for') or [] if w]
+    # The clock names the late ones (not those parked waiting for their data) in ``late``.
+    waiting = [w for w in status.get('late') or status.get('waiting_for') or [] if w]
     timed_out = obs.clock_exit_code == CLOCK_TIMEOUT_EXIT
     if not error and not (timed_out and obs.status_grace_over):
         return None
