@@ -25,6 +25,11 @@ if python3 "$_gnc_root/tools/bootstrap.py"; then
         export PATH="$_gnc_ros2_shim:$PATH"
     fi
     export GNC_ROOT="$_gnc_root"
+    # Fast DDS: announce every participant every 0.5 s (not 3 s), so a missed first discovery
+    # exchange heals at once (tools/fastdds-discovery.xml); a profile of the user's own wins.
+    if [ -z "${FASTRTPS_DEFAULT_PROFILES_FILE:-}" ]; then
+        export FASTRTPS_DEFAULT_PROFILES_FILE="$_gnc_root/tools/fastdds-discovery.xml"
+    fi
     unset _gnc_ros2_shim _gnc_found_ros2
     if [ -n "${1:-}" ]; then
         if [ -f "$1/run.env" ]; then

@@ -73,6 +73,24 @@ def graph(ros_domain_factory, tmp_path_factory):
             stop(plant)
 
 
+# Discovery ---------------------------------------------------------------------------------
+
+@pytest.mark.ros
+@pytest.mark.parametrize('argv, expected', [
+    (('node', 'list'), '/plant\n/sim_clock\n'),
+    (('topic', 'info', '/clock'),
+     'Type: rosgraph_msgs/msg/Clock\nPublisher count: 1\nSubscription count: 1\n'),
+    (('topic', 'info', '/clock/ack'),
+     'Type: gnc_msgs/msg/TickAck\nPublisher count: 1\nSubscription count: 1\n'),
+], ids=['node-list', 'topic-info-clock', 'topic-info-ack'])
+def test_three_calls_against_a_live_graph_give_the_same_full_answer(graph, argv, expected):
+    # Each call is a new participant that discovers the graph from scratch; it must wait until
+    # every node's writers and readers are in (graph.CliNode.complete), not just for a quiet moment.
+    answers = [ros2(graph, *argv) for _ in range(3)]
+    assert [(a.returncode, a.stdout) for a in answers] == [(0, expected)] * 3, \
+        [a.stderr for a in answers]
+
+
 # ros2 service ------------------------------------------------------------------------------
 
 @pytest.mark.ros

@@ -5,7 +5,17 @@ the domain of ``ROS_DOMAIN_ID`` with the discovery range of ``ROS_AUTOMATIC_DISC
 like any node) and waits for discovery itself. Measured here, a new participant usually
 discovers the existing ones within about 0.15 s of rclpy.init, but when Fast DDS misses the
 first exchange with one of them it learns about it only at that one's next periodic
-announcement (every 3 s), hence the bound ``DISCOVERY_MAX_S`` of the waits below.
+announcement (every 3 s by default, hence the bound ``DISCOVERY_MAX_S`` of the waits below;
+every 0.5 s for the processes started through env.sh, which sets a Fast DDS profile,
+``tools/fastdds-discovery.xml``: without it ``ros2 node list`` missed a node in 1 of 3 calls
+under load, with it none of 9).
+
+A graph that has been quiet for a moment is not yet complete: a node is seen first (its
+participant's ``ros_discovery_info``), its writers and its readers after it, each kind in a
+burst of its own, and under load the gap exceeded the quiet time (``ros2 topic info`` answered
+2, 0 and 2 subscribers in three calls against one graph). So the waits also go on until every
+visible node has both bursts in (``CliNode.complete``): a publisher (every rclpy node has
+``/rosout`` and ``/parameter_events``) and a service (its parameter services: a reader each).
 """
 
 from __future__ import annotations
@@ -22,7 +32,11 @@ from gnc_ros2cli.errors import CliError, Stopped
 
 HIDDEN_NODE_PREFIX = '_ros2cli_'
 DEFAULT_SPIN_TIME_S = 0.5   # minimum discovery wait, as ros2cli's direct node
-SETTLE_S = 0.3              # the graph must have been unchanged this long
+# The graph must have been unchanged this long: longer than the announcement period of the
+# participants started through env.sh (0.5 s, tools/fastdds-discovery.xml), so that every live
+# participant has announced itself at least once within it, even one whose first exchange with
+# this CLI was lost.
+SETTLE_S = 0.6
 DISCOVERY_MAX_S = 3.5       # > the Fast DDS announcement period (3 s)
 # Waits that end in "not found" (a node, a service): two announcement periods plus a margin,
 # since on a loaded machine a missed first exchange plus a late announcement exceeds 3.5 s
@@ -130,6 +144,29 @@ class CliNode:
     def has_other_nodes(self) -> bool:
         return len(self.node.get_node_names_and_namespaces()) > 1
 
+    def incomplete_nodes(self) -> list[str]:
+        """Visible nodes whose writers or readers have not been discovered yet: no publisher
+        known, or no service (rclpy's parameter services, whose requests a reader takes)."""
+        missing = []
+        for name, namespace in self.node.get_node_names_and_namespaces():
+            full = join_name(namespace, name)
+            if is_hidden_node(full):
+                continue
+            try:
+                has_writers = bool(self.node.get_publisher_names_and_types_by_node(name,
+                                                                                   namespace))
+                has_readers = bool(self.node.get_service_names_and_types_by_node(name,
+                                                                                 namespace))
+            except Exception:  # noqa: BLE001  (rclpy: the node left the graph meanwhile)
+                continue
+            if not (has_writers and has_readers):
+                missing.append(full)
+        return missing
+
+    def complete(self) -> bool:
+        """True once no visible node is missing its writers or readers (module docstring)."""
+        return not self.incomplete_nodes()
+
     def expand(self, topic: str) -> str:
         """Fully qualified topic name (relative names resolve against '/'), validated."""
         from rclpy.exceptions import InvalidTopicNameException
@@ -146,7 +183,8 @@ class CliNode:
 
     def settle(self, snapshot: Callable[[], Hashable], ready: Callable[[], bool],
                min_s: float, max_s: float | None = None) -> None:
-        """Spin until ``ready()`` and ``snapshot()`` unchanged for SETTLE_S, after ``min_s``.
+        """Spin until ``ready()``, the graph ``complete()`` and ``snapshot()`` unchanged for
+        SETTLE_S, after ``min_s``.
 
         Gives up (returns) after ``max_s`` (default: the larger of DISCOVERY_MAX_S, min_s).
         """
@@ -161,7 +199,8 @@ class CliNode:
                 previous, last_change = current, now
             if now - start >= max_s:
                 return
-            if now - start >= min_s and now - last_change >= SETTLE_S and ready():
+            if now - start >= min_s and now - last_change >= SETTLE_S and ready() and \
+                    self.complete():
                 return
 
     def graph_snapshot(self) -> Hashable:
