@@ -2,7 +2,9 @@
 
 A run holds an exclusive ``flock`` on ``$TMPDIR/gnc-ros-domains/<id>.lock`` for as long as it
 lives; the lock is released by the kernel when the holder exits, even on a crash, so no stale
-reservation survives. Discovery is limited to localhost.
+reservation survives. Discovery is limited to localhost. The locks are shared by every process
+of the host (test workers, other suites, runs), and a new lease takes the free id left alone
+longest (see ``acquire_domain``).
 """
 
 from __future__ import annotations
@@ -45,15 +47,36 @@ class DomainLease:
 
 
 def acquire_domain() -> DomainLease:
-    """Lease the lowest free domain id; raises RuntimeError when all are taken."""
+    """Lease the free domain id used least recently; raises RuntimeError when all are taken.
+
+    Each lease touches its lock file, so the next one goes to the id left alone longest: a
+    domain just released still holds the discovery data of the participants that left it (a
+    process killed outright stays in the others' graphs for its 20 s lease), which a run started
+    at once on the same id would see (stale nodes in ``ros2 node list``, stale endpoints). Many
+    processes lease at once (pytest-xdist workers, other suites on this host): the flock decides,
+    and the loser of a race takes the next id.
+    """
     LOCK_DIR.mkdir(parents=True, exist_ok=True)
-    for domain_id in DOMAIN_RANGE:
-        handle = open(LOCK_DIR / f'{domain_id}.lock', 'a')
+    for domain_id in sorted(DOMAIN_RANGE, key=_last_leased):
+        path = LOCK_DIR / f'{domain_id}.lock'
+        handle = open(path, 'a')
         try:
             fcntl.flock(handle, fcntl.LOCK_EX | fcntl.LOCK_NB)
         except BlockingIOError:
             handle.close()
             continue
+        try:
+            os.utime(path)          # leased now: the last id the next lease will pick
+        except OSError:
+            pass
         return DomainLease(domain_id, handle)
     raise RuntimeError(f'no free ROS domain id in {DOMAIN_RANGE.start}..{DOMAIN_RANGE.stop - 1} '
                        f'(locks in {LOCK_DIR})')
+
+
+def _last_leased(domain_id: int) -> tuple[float, int]:
+    """When the id was last leased (its lock file's mtime; never: 0), then the id."""
+    try:
+        return (LOCK_DIR / f'{domain_id}.lock').stat().st_mtime, domain_id
+    except OSError:
+        return 0.0, domain_id
