@@ -44,6 +44,21 @@ class Processes(NodeProcesses):
         return self.spawn(name, args)
 
 
+def assert_bad_parameters_exit_2(procs: Processes, package: str, cases, batch: int = 4,
+                                 timeout_s: float = 120.0) -> None:
+    """Each ``(parameter, params, text)`` case: the node exits 2 with a line naming the parameter
+    and containing ``text``. The processes start ``batch`` at a time: all ~20 at once on a loaded
+    2-core machine took longer than the former fixed 30 s wait (a flaky failure of the suite);
+    ``timeout_s`` now only bounds a hang."""
+    for first in range(0, len(cases), batch):
+        started = [(i, name, text, procs.start(f'{package}_{i}', package, None, params))
+                   for i, (name, params, text) in enumerate(cases) if first <= i < first + batch]
+        for i, name, text, proc in started:
+            assert proc.wait(timeout=timeout_s) == 2, procs.log(f'{package}_{i}')
+            log = procs.log(f'{package}_{i}')
+            assert f"parameter '{name}'" in log and text in log, log
+
+
 class GraphTester(TestProcessNode):
     """This process's node: a lockstep participant named ``tester`` with the given callbacks.
 
@@ -56,6 +71,16 @@ class GraphTester(TestProcessNode):
         super().__init__(domain_id, 'tester')
         self.participant = lockstep.LockstepParticipant(self.node, on_tick)
 
+    def wait_for_participants(self, procs: 'Processes', timeout_s: float = 120.0) -> None:
+        """Spin until every node process started so far is up as a lockstep participant (its
+        ``/clock/ack`` publisher is in the graph), so that the clock, started next, does not
+        count their start-up (an IGRF table, imports) against its tick-0 timeout: under load
+        that start-up took longer than the timeout. ``timeout_s`` only bounds a hang."""
+        from gnc_sim import lockstep
+        expected = 1 + len(procs.procs)      # this tester and each process
+        self.spin_until(lambda: self.node.count_publishers(lockstep.ACK_TOPIC) >= expected,
+                        timeout_s, f'{expected - 1} node processes to be up')
+
 
 def stamp_ns(msg) -> int:
     return msg.header.stamp.sec * NS + msg.header.stamp.nanosec
@@ -67,10 +92,12 @@ def vec(v) -> list[float]:
 
 def run_detumble_b(tmp_path: Path, env: dict[str, str], end_s: float, *, shared: dict | None = None,
                    plant: dict | None = None, controller: dict | None = None,
-                   record: tuple[str, ...] = (), timeout_s: float = 150.0) -> Path:
+                   record: tuple[str, ...] = (), timeout_s: float = 280.0) -> Path:
     """Run scenarios/detumble-b.yaml through the orchestrator (real processes) for ``end_s`` of sim
     time with the given parameter changes (shared ``/**``, ``attitude_plant``, ``detumble_ctrl``)
-    and extra recorded topics; return the run folder (asserts the run succeeded)."""
+    and extra recorded topics; return the run folder (asserts the run succeeded). ``timeout_s``
+    only bounds a hang (just under pytest's 300 s per test, so the run's stderr is reported):
+    the former 150 s were exceeded by a healthy run on the loaded 2-core machine."""
     import subprocess
     import sys
     document = yaml.safe_load((REPO / 'scenarios' / 'detumble-b.yaml').read_text())

@@ -12,7 +12,8 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from _attitude_graph import NS, Processes, GraphTester, clock_params, stamp_ns, vec
+from _attitude_graph import (NS, GraphTester, Processes, assert_bad_parameters_exit_2, clock_params,
+                            stamp_ns, vec)
 from test_attitude_plant import ORBIT_STATE_TOLERANCES
 
 CASE_B = {'inertia_kgm2': [0.33, 0.37, 0.35], 'initial_rate_radps': [0.604, -0.760, -0.384],
@@ -79,12 +80,7 @@ SENSOR_BAD_PARAMETERS = [
 @pytest.mark.parametrize('cases', [BAD_PARAMETERS, SENSOR_BAD_PARAMETERS], ids=['plant', 'sensors'])
 def test_bad_parameters_exit_2_naming_the_parameter(tmp_path, ros_env, cases):
     with Processes(tmp_path, ros_env) as procs:
-        started = [(name, text, procs.start(f'attitude_plant_{i}', 'attitude_plant', None, params))
-                   for i, (name, params, text) in enumerate(cases)]
-        for i, (name, text, proc) in enumerate(started):
-            assert proc.wait(timeout=30) == 2, procs.log(f'attitude_plant_{i}')
-            log = procs.log(f'attitude_plant_{i}')
-            assert f"parameter '{name}'" in log and text in log, log
+        assert_bad_parameters_exit_2(procs, 'attitude_plant', cases)
 
 
 # -- node: a scripted controller ---------------------------------------------------------------
@@ -150,9 +146,10 @@ def test_scripted_commands_zero_order_hold_and_bad_commands(tmp_path, ros_env, r
     try:
         with Processes(tmp_path, ros_env) as procs:
             plant = procs.start('attitude_plant', 'attitude_plant', None, params)
+            tester.wait_for_participants(procs)
             clock = procs.start('sim_clock', 'gnc_sim', 'sim_clock',
                                 clock_params(2.4, ['attitude_plant', 'tester']))
-            tester.spin_until(lambda: clock.poll() is not None, 40.0, 'the clock to finish')
+            tester.spin_until(lambda: clock.poll() is not None, 120.0, 'the clock to finish')
             assert clock.returncode == 0, procs.log('sim_clock') + procs.log('attitude_plant')
             tester.spin_for(0.3)
             assert plant.poll() is None, procs.log('attitude_plant')   # still running
@@ -243,9 +240,10 @@ def test_orbit_from_an_orbit_state_matches_the_parameter_orbit(tmp_path, ros_env
     try:
         with Processes(tmp_path, ros_env) as procs:
             procs.start('attitude_plant', 'attitude_plant', None, params)
+            tester.wait_for_participants(procs)
             clock = procs.start('sim_clock', 'gnc_sim', 'sim_clock',
                                 clock_params(4.0, ['attitude_plant', 'tester']))
-            tester.spin_until(lambda: clock.poll() is not None, 40.0, 'the clock to finish')
+            tester.spin_until(lambda: clock.poll() is not None, 120.0, 'the clock to finish')
             assert clock.returncode == 0, procs.log('sim_clock') + procs.log('attitude_plant')
             log = procs.log('attitude_plant')
     finally:
@@ -304,9 +302,10 @@ def test_sensor_topics_are_sent_on_demand_and_a_late_subscriber_gets_every_sampl
     try:
         with Processes(tmp_path, ros_env) as procs:
             procs.start('attitude_plant', 'attitude_plant', None, CASE_B)
+            tester.wait_for_participants(procs)
             clock = procs.start('sim_clock', 'gnc_sim', 'sim_clock',
                                 clock_params(4.0, ['attitude_plant', 'tester']))
-            tester.spin_until(lambda: clock.poll() is not None, 40.0, 'the clock to finish')
+            tester.spin_until(lambda: clock.poll() is not None, 120.0, 'the clock to finish')
             assert clock.returncode == 0, procs.log('sim_clock') + procs.log('attitude_plant')
             tester.spin_until(lambda: len(fields) >= 21, 10.0, 'the last field sample')
     finally:

@@ -21,7 +21,7 @@ import numpy as np
 import pytest
 import yaml
 
-from _attitude_graph import (NS, GraphTester, Processes, clock_params, columns, recorded,
+from _attitude_graph import (NS, GraphTester, Processes, assert_bad_parameters_exit_2, clock_params,
                             run_detumble_b, stamp_ns, vec)
 
 REPO = __import__('pathlib').Path(__file__).resolve().parent.parent
@@ -79,12 +79,7 @@ BAD_PARAMETERS = [
 
 def test_bad_parameters_exit_2_naming_the_parameter(tmp_path, ros_env):
     with Processes(tmp_path, ros_env) as procs:
-        started = [(name, text, procs.start(f'detumble_ctrl_{i}', 'detumble_ctrl', None, params))
-                   for i, (name, params, text) in enumerate(BAD_PARAMETERS)]
-        for i, (name, text, proc) in enumerate(started):
-            assert proc.wait(timeout=30) == 2, procs.log(f'detumble_ctrl_{i}')
-            log = procs.log(f'detumble_ctrl_{i}')
-            assert f"parameter '{name}'" in log and text in log, log
+        assert_bad_parameters_exit_2(procs, 'detumble_ctrl', BAD_PARAMETERS)
 
 
 # -- node: a scripted plant --------------------------------------------------------------------
@@ -159,9 +154,10 @@ def run_scripted_plant(tmp_path, ros_env, domain_id, nodes, end_s, extra=None):
             for name, (params, topic) in nodes.items():
                 procs.start(name, 'detumble_ctrl', None, dict(CASE_B, **params),
                             remaps=(f'/attitude/dipole_command:={topic}',))
+            tester.wait_for_participants(procs)
             clock = procs.start('sim_clock', 'gnc_sim', 'sim_clock',
                                 clock_params(end_s, [*nodes, 'tester']))
-            tester.spin_until(lambda: clock.poll() is not None, 40.0, 'the clock to finish')
+            tester.spin_until(lambda: clock.poll() is not None, 120.0, 'the clock to finish')
             assert clock.returncode == 0, procs.log('sim_clock') + ''.join(map(procs.log, nodes))
             tester.spin_for(0.3)
             for name in nodes:

@@ -59,9 +59,10 @@ def test_phases_come_at_the_ticks_the_logic_says_and_bad_states_restart_the_dwel
         with Processes(tmp_path, ros_env) as procs:
             procs.start('mission_manager', 'gnc_mission', 'mission_manager',
                         {'rate_threshold_radps': 1e-3, 'dwell_s': 0.4})
+            tester.wait_for_participants(procs)
             clock = procs.start('sim_clock', 'gnc_sim', 'sim_clock',
                                 clock_params(4.0, ['mission_manager', 'tester']))
-            tester.spin_until(lambda: clock.poll() is not None, 60.0, 'the clock to finish')
+            tester.spin_until(lambda: clock.poll() is not None, 120.0, 'the clock to finish')
             assert clock.returncode == 0, procs.log('sim_clock') + procs.log('mission_manager')
             tester.spin_until(lambda: len(phases) >= 3, 5.0, 'the hold phase')
             late = []                                     # a late joiner
@@ -93,6 +94,6 @@ def test_phases_come_at_the_ticks_the_logic_says_and_bad_states_restart_the_dwel
 def test_bad_parameters_exit_2_naming_the_parameter(tmp_path, ros_env, params, name, text):
     with Processes(tmp_path, ros_env) as procs:
         proc = procs.start('mission_manager', 'gnc_mission', 'mission_manager', params)
-        assert proc.wait(timeout=30) == 2, procs.log('mission_manager')
+        assert proc.wait(timeout=120) == 2, procs.log('mission_manager')
         log = procs.log('mission_manager')
         assert f"parameter '{name}'" in log and text in log, log
