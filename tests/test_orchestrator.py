@@ -192,28 +192,34 @@ def pid_of(needle: str) -> int | None:
     return None
 
 
-def test_a_frozen_clock_is_caught_as_a_stall(tmp_path, ros_env):
-    path = scenario(tmp_path, end_s=100000.0)
-    document = yaml.safe_load(path.read_text())
-    document['scenario']['stall_timeout_s'] = 1.5
-    path.write_text(yaml.safe_dump(document))
-    out = tmp_path / 'run'
+def run_and_sigstop(path: Path, out: Path, env, node: str) -> tuple[int, str]:
+    """Run the scenario at ``path``; once 10 states are recorded, SIGSTOP ``node``'s process
+    (the orchestrator's stop sends it SIGCONT). The orchestrator's exit code and stderr."""
     proc = subprocess.Popen([sys.executable, '-m', 'gnc_sim.orchestrator', 'run', str(path),
-                             '--out', str(out), '--no-progress'], env=ros_env,
+                             '--out', str(out), '--no-progress'], env=env,
                             stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
     try:
         csv = out / TOPICS['/demo/attitude_state']
         deadline = time.monotonic() + 60
         while not (csv.exists() and csv_rows(csv) > 10) and time.monotonic() < deadline:
             time.sleep(0.1)
-        clock_pid = pid_of(str(out / 'params' / 'sim_clock.yaml'))
-        os.kill(clock_pid, signal.SIGSTOP)
+        os.kill(pid_of(str(out / 'params' / f'{node}.yaml')), signal.SIGSTOP)
         _, stderr = proc.communicate(timeout=60)
     finally:
         if proc.poll() is None:
             proc.kill()
             proc.wait()
-    assert proc.returncode == 1, stderr[-2000:]
+    return proc.returncode, stderr
+
+
+def test_a_frozen_clock_is_caught_as_a_stall(tmp_path, ros_env):
+    path = scenario(tmp_path, end_s=100000.0)
+    document = yaml.safe_load(path.read_text())
+    document['scenario']['stall_timeout_s'] = 1.5
+    path.write_text(yaml.safe_dump(document))
+    out = tmp_path / 'run'
+    code, stderr = run_and_sigstop(path, out, ros_env, 'sim_clock')
+    assert code == 1, stderr[-2000:]
     failure = results_of(out)['failure']
     assert failure['kind'] == 'stall' and failure['culprit'] == 'sim_clock', failure
     assert 'made no progress for 1.' in failure['reason']
@@ -222,23 +228,11 @@ def test_a_frozen_clock_is_caught_as_a_stall(tmp_path, ros_env):
 
 def test_a_plant_stopped_longer_than_the_timeout_fails_the_run_naming_the_plant(tmp_path,
                                                                              ros_env):
+    # The controller then waits, parked, for the plant's state: the clock must name the plant.
     path = scenario(tmp_path, end_s=100000.0, sim_clock={'ack_timeout_s': 2.0})
     out = tmp_path / 'run'
-    proc = subprocess.Popen([sys.executable, '-m', 'gnc_sim.orchestrator', 'run', str(path),
-                             '--out', str(out), '--no-progress'], env=ros_env,
-                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
-    try:
-        csv = out / TOPICS['/demo/attitude_state']
-        deadline = time.monotonic() + 60
-        while not (csv.exists() and csv_rows(csv) > 10) and time.monotonic() < deadline:
-            time.sleep(0.1)
-        os.kill(pid_of(str(out / 'params' / 'plant.yaml')), signal.SIGSTOP)
-        _, stderr = proc.communicate(timeout=60)
-    finally:
-        if proc.poll() is None:
-            proc.kill()
-            proc.wait()
-    assert proc.returncode == 1, stderr[-2000:]
+    code, stderr = run_and_sigstop(path, out, ros_env, 'plant')
+    assert code == 1, stderr[-2000:]
     results = results_of(out)
     failure = results['failure']
     assert (failure['culprit'], failure['kind'], failure['log']) == \
@@ -246,6 +240,7 @@ def test_a_plant_stopped_longer_than_the_timeout_fails_the_run_naming_the_plant(
     assert "run failed: participant 'plant' did not acknowledge tick" in stderr
     clock_log = (out / 'logs' / 'sim_clock.log').read_text()
     assert 'Traceback' not in clock_log and 'FATAL' not in clock_log
+    csv = out / TOPICS['/demo/attitude_state']
     assert csv_rows(csv) == results['records']['/demo/attitude_state']['rows'] > 10
     assert_no_node_survives(results)
 
