@@ -166,10 +166,12 @@ def test_expansion_is_what_the_orbit_state_plant_uses_and_is_cheap():
     r, v = field.circular_orbit_eci(t, RADIUS, ORBIT_RATE, np.radians(65.0), 0.3, 1.0)
     b, _ = orbit_field(t, r, v, orbit)
     np.testing.assert_allclose(b, igrf.orbit_frame_field(model, t, r, v, 'ppigrf'), rtol=0, atol=1e-6 * NT)
-    start = time.perf_counter()
+    # CPU time of this process, not wall time: "cheap" is what the call costs, and the wall time
+    # of 20 calls failed this bound when the suite ran 4 tests at once on a loaded 2-core machine.
+    start = time.process_time()
     for _ in range(20):
         orbit_field(t, r, v, orbit)
-    assert (time.perf_counter() - start) / 20 < 3e-3
+    assert (time.process_time() - start) / 20 < 3e-3
 
 
 def test_gmst_matches_vallado_example_and_the_almanac_rate():

@@ -22,7 +22,7 @@ import pytest
 import yaml
 
 from _attitude_graph import (NS, GraphTester, Processes, assert_bad_parameters_exit_2, clock_params,
-                            run_detumble_b, stamp_ns, vec)
+                            columns, recorded, run_detumble_b, stamp_ns, vec)
 
 REPO = __import__('pathlib').Path(__file__).resolve().parent.parent
 CASE_B = {'inertia_kgm2': [0.33, 0.37, 0.35], 'inclination_deg': 65.0,
