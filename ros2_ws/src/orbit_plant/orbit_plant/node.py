@@ -36,7 +36,7 @@ acceleration x that duration [m/s]), so a recorder sees what was flown, not what
 Rejected commands are not published (only logged).
 
 End conditions: a spacecraft below ``impact_altitude_m`` or on an escape ends the run: the node
-publishes that tick's states, logs one line (``lockstep.exit_reason_line``) naming the spacecraft,
+publishes that tick's states, logs one line (and its exit line, ``lockstep.exit_line``) naming the spacecraft,
 the sim time and the altitude or energy, does not acknowledge the tick and exits with
 ``EXIT_END_CONDITION`` (5).
 
@@ -268,10 +268,10 @@ class OrbitPlantNode(Node):
         """Physics ended the run: one line saying why, the last states delivered, exit (not acknowledged)."""
         from rclpy.duration import Duration
         self.ended = ended
-        self.get_logger().error(lockstep.exit_reason_line(EXIT_END_CONDITION, ended.describe()))
+        self.get_logger().error(f'end of the simulation: {ended.describe()}')
         for pub in self._state_pubs.values():
             pub.wait_for_all_acked(Duration(seconds=1))
-        lockstep.request_exit(self, EXIT_END_CONDITION)
+        lockstep.request_exit(self, EXIT_END_CONDITION, ended.describe())   # run_node's exit line says why
 
     def _publish(self) -> None:
         states = self.plant.states()
