@@ -161,6 +161,8 @@ class Commander(TestProcessNode):
         self.status = msg
 
     def _on_tick(self, t_ns: int) -> bool:
+        from rclpy.duration import Duration
+        used = set()
         for command in self.plan.get(t_ns, []):
             topic, spacecraft, frame, start_s, duration_s, dv, *stamp_s = command
             msg = self.ImpulseCommand(spacecraft=spacecraft, burn_duration_s=duration_s)
@@ -169,6 +171,9 @@ class Commander(TestProcessNode):
             self.lockstep.time_msg(round(start_s * NS), msg.burn_start)
             msg.delta_v_eci_mps.x, msg.delta_v_eci_mps.y, msg.delta_v_eci_mps.z = dv
             self.pubs[topic].publish(msg)
+            used.add(topic)
+        for topic in used:      # in the plant's cache before this tick's ack (DDS orders nothing across writers)
+            assert self.pubs[topic].wait_for_all_acked(Duration(seconds=10.0)), topic
         return True
 
 

@@ -37,7 +37,6 @@ from gnc_sim.live_params import LiveParameters
 from gnc_mission import phases
 
 PHASE_TOPIC = '/mission/phase'
-PHASE_DELIVERY_TIMEOUT_S = 10.0    # wall time a phase change may take to reach every subscriber
 ATTITUDE_TOPIC = '/attitude/state'
 STATUS_TOPIC = '/guidance/status'
 ATTITUDE_FRAME = 'body'
@@ -191,26 +190,15 @@ class MissionManager(Node):
         msg.reason = change.reason
         msg.sequence = change.sequence
         msg.body_rate_radps = change.body_rate_radps
-        self._phase_pub.publish(msg)
-        self._wait_delivered(change)
+        # in every subscriber's cache before this tick is acknowledged: guidance's design tick and
+        # the attitude loop's switch then come at the same tick in every run, however loaded
+        lockstep.publish_delivered(self, self._phase_pub, msg, f'phase {change.name} at t={lockstep.format_time(change.t_ns)} s')
         text = f'phase {change.name} at t={lockstep.format_time(change.t_ns)} s: {change.reason}'
         if change.phase == phases.FAILED:     # (rclpy refuses two severities from one call site)
             self.get_logger().error(text)
         else:
             self.get_logger().info(text)
 
-    def _wait_delivered(self, change: phases.PhaseChange) -> None:
-        """Block until every subscriber's DDS reader holds the phase message (reliable QoS), so
-        that it is in their caches before this tick's acknowledgement lets the clock go on: the
-        consumers (guidance's design tick, the attitude loop's switch) act on it one tick or more
-        later, the same tick in every run, however loaded the machine. Across processes nothing
-        else orders this topic against /clock."""
-        from rclpy.duration import Duration
-        if not self._phase_pub.wait_for_all_acked(Duration(seconds=PHASE_DELIVERY_TIMEOUT_S)):
-            self.get_logger().error(
-                f'phase {change.name} at t={lockstep.format_time(change.t_ns)} s not acknowledged by every '
-                f'subscriber of {PHASE_TOPIC} within {PHASE_DELIVERY_TIMEOUT_S:g} s of wall time: a consumer '
-                'may act on it late (the run may not be reproducible)')
 
 
 NODE_CLASS = MissionManager

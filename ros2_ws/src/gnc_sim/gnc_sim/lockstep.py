@@ -234,6 +234,28 @@ def request_exit(node: Node, code: int, reason: str | None = None) -> None:
         done.set_result(code)
 
 
+DELIVERY_TIMEOUT_S = 10.0      # wall time an event message may take to reach every subscriber
+
+
+def publish_delivered(node: Node, publisher, msg, what: str) -> bool:
+    """Publish ``msg`` and block until every matched reader holds it (reliable QoS), so that it
+    is in the consumers' caches before this node acknowledges its tick: for event messages a
+    consumer acts on at a later tick without parking on them (a phase change), whose delivery
+    across processes nothing else orders against /clock. False (logged as an error naming
+    ``what``) if that took longer than DELIVERY_TIMEOUT_S of wall time. It costs wall time: with
+    Fast DDS's default heartbeat period the acknowledgements come ~2.7 s later (measured), so it
+    is for rare messages (guidance's impulse commands rely on their lead time instead)."""
+    from rclpy.duration import Duration
+    publisher.publish(msg)
+    if publisher.wait_for_all_acked(Duration(seconds=DELIVERY_TIMEOUT_S)):
+        return True
+    node.get_logger().error(
+        f'{what} on {publisher.topic_name} not acknowledged by every subscriber within '
+        f'{DELIVERY_TIMEOUT_S:g} s of wall time: a consumer may act on it late (the run may not be '
+        'reproducible)')
+    return False
+
+
 class LockstepParticipant:
     """Lockstep protocol for one node: every tick of /clock in order, acknowledgements, faults.
 
