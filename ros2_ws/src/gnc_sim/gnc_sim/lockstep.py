@@ -591,8 +591,11 @@ def run_node(node_class: type, args: Iterable[str] | None = None,
             if not hasattr(exc, 'parameter'):
                 raise
             name = _node_name(node_class, sys.argv if args is None else list(args))
-            print(f'{name}: error: {exc}', file=sys.stderr, flush=True)
+            print(f'{name}: error: {exc}', file=sys.stderr, flush=True)   # its one line saying why
             code = EXIT_BAD_PARAMETER
+            if node is not None:      # built, then refused (refuse_undeclared): as if never built
+                node.destroy_node()
+                node = None
         else:
             _STOP_NODE[:] = [node]
             node_started(node)

@@ -58,6 +58,7 @@ HEALTH_WAIT_S = 6.0          # longest wait for every node's final health counts
 HEALTH_QUIET_S = 0.5         # after the nodes exited, spin at most this long for them [s]
 STATUS_GRACE_S = 1.0         # after the clock exits, wait this long for its last status [s]
 BAG_SETTLE_S = 0.5           # bag: all: start once no new topic appeared for this long [s]
+FAILED_DRAIN_MAX_S = 2.0     # a failed run: the longest wait for messages still in flight [s, wall]
 EXIT_REASON_LINES = 400      # log lines searched for a node's 'exiting with code N: <why>' line
 DISCOVER_INTERVAL_S = 1.0    # bag: all: how often the run looks for topics that appeared [s]
 
@@ -283,6 +284,8 @@ class _Run:
             outcome = self._watch(recorder, host)
         if outcome.ok:
             self._drain(recorder, host)
+        else:      # what was published before the fault is recorded too (a plant's last state)
+            self._take_in_flight(recorder, host, time.monotonic() + FAILED_DRAIN_MAX_S)
         return outcome
 
     # -- start-up ---------------------------------------------------------------------------
@@ -502,15 +505,20 @@ class _Run:
                        self.spec.clock.startup_timeout_s + STALL_MARGIN_S)
         return self.spec.stall_timeout_s
 
+    @staticmethod
+    def _take_in_flight(recorder: Recorder, host, end: float) -> None:
+        """Spin until the recorder has had no message for DRAIN_QUIET_S (or until ``end``)."""
+        quiet_since = time.monotonic()
+        while time.monotonic() - quiet_since < DRAIN_QUIET_S and time.monotonic() < end:
+            host.spin_once(0.02)
+            quiet_since = max(quiet_since, recorder.last_message_monotonic)
+
     def _drain(self, recorder: Recorder, host) -> None:
         """After the last tick: take in what is still in flight, then end the other nodes while
         the clock exits by itself (it lingers until its last messages are acknowledged)."""
         clock = self.spec.clock.node
         end = time.monotonic() + DRAIN_MAX_S
-        quiet_since = time.monotonic()
-        while time.monotonic() - quiet_since < DRAIN_QUIET_S and time.monotonic() < end:
-            host.spin_once(0.02)
-            quiet_since = max(quiet_since, recorder.last_message_monotonic)
+        self._take_in_flight(recorder, host, end)
         others = [n.name for n in self.spec.nodes if n.name != clock]
         host.interrupt(others)
         while host.exit_code(clock) is None and time.monotonic() < end:
