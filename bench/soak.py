@@ -7,9 +7,10 @@ Runs ``python -m gnc_sim.orchestrator run mission`` (multi-process, as a user do
 ``--interval-s`` of wall time reads each node's resident memory (``VmRSS`` of ``/proc/PID/status``;
 the node found by its ``__node:=NAME`` argument and the run folder on its command line; the
 orchestrator, which hosts the recorder, by its pid). Prints, per process: RSS at the first
-sample after tick 0, at each tenth of the run and at the end [MB], and the growth from the first
-tenth to the end [MB] and per orbit. Target: flat (growth within a few MB: Python's allocator
-and DDS history buffers settle, a leak grows with every orbit).
+sample, at each tenth of the run and at the end [MB], and the growth from 10 % to 90 % of the run
+[MB] and per orbit (the last samples of the orchestrator fall in its figures phase, which reads the
+recorded rows back from the CSVs). Target: flat (Python's allocator and DDS history buffers
+settle within the first tenth; a leak grows with every orbit).
 """
 
 from __future__ import annotations
@@ -83,15 +84,15 @@ def report(run: dict) -> None:
     print(f"mission soak: {run['orbits']:.2f} orbits ({run['end_s']} s of sim time), status "
           f"{run['status']}, {run['wall_s']:.0f} s wall" if run['wall_s'] else f"status {run['status']}")
     tenths = [f'{k}0%' for k in range(1, 10)]
-    print('| process | first | ' + ' | '.join(tenths) + ' | end | growth first tenth -> end | per orbit |')
+    print('| process | first | ' + ' | '.join(tenths) + ' | end | growth 10% -> 90% | per orbit |')
     print('| --- ' * (len(tenths) + 5) + '|')
     for name, series in run['samples'].items():
         values = [v for _, v in series]
         if len(values) < 10:
             continue
         at = [values[min(len(values) - 1, round(k * (len(values) - 1) / 10))] for k in range(1, 10)]
-        growth = values[-1] - at[0]
-        per_orbit = growth / (0.9 * run['orbits'])
+        growth = at[8] - at[0]       # while ticking (the end can be the figures phase: the rows read back)
+        per_orbit = growth / (0.8 * run['orbits'])
         print(f'| {name} | {values[0]:.1f} | ' + ' | '.join(f'{v:.1f}' for v in at) +
               f' | {values[-1]:.1f} | {growth:+.1f} MB | {per_orbit:+.2f} MB |')
 
