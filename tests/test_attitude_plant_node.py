@@ -83,6 +83,18 @@ def test_bad_parameters_exit_2_naming_the_parameter(tmp_path, ros_env, cases):
         assert_bad_parameters_exit_2(procs, 'attitude_plant', cases)
 
 
+def run_plant_under_tester(procs: Processes, tester: GraphTester, params: dict, end_s: float):
+    """Start the attitude plant, then (once it and the tester are up as participants) a lockstep
+    clock of both to ``end_s``; spin the tester until the clock has finished cleanly. Returns the
+    plant's process (still running)."""
+    plant = procs.start('attitude_plant', 'attitude_plant', None, params)
+    tester.wait_for_participants(procs)
+    clock = procs.start('sim_clock', 'gnc_sim', 'sim_clock', clock_params(end_s, ['attitude_plant', 'tester']))
+    tester.spin_until(lambda: clock.poll() is not None, 120.0, 'the clock to finish')
+    assert clock.returncode == 0, procs.log('sim_clock') + procs.log('attitude_plant')
+    return plant
+
+
 # -- node: a scripted controller ---------------------------------------------------------------
 
 PERIOD_NS = 400_000_000          # control period; the clock steps 0.2 s
@@ -145,12 +157,7 @@ def test_scripted_commands_zero_order_hold_and_bad_commands(tmp_path, ros_env, r
     params = dict(CASE_B, control_period_s=0.4, command_sender='tester')   # this test commands the plant
     try:
         with Processes(tmp_path, ros_env) as procs:
-            plant = procs.start('attitude_plant', 'attitude_plant', None, params)
-            tester.wait_for_participants(procs)
-            clock = procs.start('sim_clock', 'gnc_sim', 'sim_clock',
-                                clock_params(2.4, ['attitude_plant', 'tester']))
-            tester.spin_until(lambda: clock.poll() is not None, 120.0, 'the clock to finish')
-            assert clock.returncode == 0, procs.log('sim_clock') + procs.log('attitude_plant')
+            plant = run_plant_under_tester(procs, tester, params, end_s=2.4)
             tester.spin_for(0.3)
             assert plant.poll() is None, procs.log('attitude_plant')   # still running
             log = procs.log('attitude_plant')
@@ -240,12 +247,7 @@ def test_orbit_from_an_orbit_state_matches_the_parameter_orbit(tmp_path, ros_env
     tester.node.create_subscription(AttitudeState, '/attitude/state', on_state, lockstep.DATA_QOS)
     try:
         with Processes(tmp_path, ros_env) as procs:
-            procs.start('attitude_plant', 'attitude_plant', None, dict(params, command_sender='tester'))
-            tester.wait_for_participants(procs)
-            clock = procs.start('sim_clock', 'gnc_sim', 'sim_clock',
-                                clock_params(4.0, ['attitude_plant', 'tester']))
-            tester.spin_until(lambda: clock.poll() is not None, 120.0, 'the clock to finish')
-            assert clock.returncode == 0, procs.log('sim_clock') + procs.log('attitude_plant')
+            run_plant_under_tester(procs, tester, dict(params, command_sender='tester'), end_s=4.0)
             log = procs.log('attitude_plant')
     finally:
         tester.close()
@@ -303,12 +305,7 @@ def test_sensor_topics_are_sent_on_demand_and_a_late_subscriber_gets_every_sampl
     tester.node.create_subscription(AttitudeState, '/attitude/state', on_state, lockstep.DATA_QOS)
     try:
         with Processes(tmp_path, ros_env) as procs:
-            procs.start('attitude_plant', 'attitude_plant', None, dict(CASE_B, command_sender='tester'))
-            tester.wait_for_participants(procs)
-            clock = procs.start('sim_clock', 'gnc_sim', 'sim_clock',
-                                clock_params(4.0, ['attitude_plant', 'tester']))
-            tester.spin_until(lambda: clock.poll() is not None, 120.0, 'the clock to finish')
-            assert clock.returncode == 0, procs.log('sim_clock') + procs.log('attitude_plant')
+            run_plant_under_tester(procs, tester, dict(CASE_B, command_sender='tester'), end_s=4.0)
             tester.spin_until(lambda: len(fields) >= 21, 10.0, 'the last field sample')
     finally:
         tester.close()
