@@ -19,17 +19,15 @@ from __future__ import annotations
 
 import argparse
 import csv
-import json
 import re
 import statistics
-import subprocess
 import sys
-import tempfile
 from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 
 from lockstep import uptime  # noqa: E402  (bench/lockstep.py, next to this file)
+from orchestrated import run_scenario  # noqa: E402
 
 MODES = ('processes', 'in-process')
 HALVES = ('detumble-b', 'rendezvous-best')
@@ -39,19 +37,10 @@ FIGURES_LINE = re.compile(r'figures: done in ([0-9.]+) s')
 
 def once(scenario: str, mode: str, overrides=()) -> dict:
     """One run; its figures of speed (RuntimeError if the run failed)."""
-    with tempfile.TemporaryDirectory(prefix='bench-mission-') as folder:
-        out = Path(folder) / 'run'
-        command = [sys.executable, '-m', 'gnc_sim.orchestrator', 'run', scenario, '--out', str(out)]
-        command += ['--in-process'] if mode == 'in-process' else []
-        command += [a for o in overrides for a in ('--set', o)]
-        proc = subprocess.run(command, capture_output=True, text=True, timeout=RUN_TIMEOUT_S)
-        results_file = out / 'results.json'
-        results = json.loads(results_file.read_text()) if results_file.exists() else {}
-        if proc.returncode != 0 or results.get('status') != 'ok':
-            tail = (proc.stderr.strip().splitlines() or [''])[-1]
-            raise RuntimeError(f'{scenario} ({mode}) failed with exit code {proc.returncode}: {tail}')
-        decisions = _decisions(out / 'wall' / 'guidance__timing.csv')
-    figures_s = FIGURES_LINE.search(proc.stderr)
+    args = (['--in-process'] if mode == 'in-process' else []) + [a for o in overrides for a in ('--set', o)]
+    results, stderr, decisions = run_scenario(scenario, args, lambda out: _decisions(out / 'wall' / 'guidance__timing.csv'),
+                                              f'{scenario} ({mode})', RUN_TIMEOUT_S, prefix='bench-mission-')
+    figures_s = FIGURES_LINE.search(stderr)
     sim = results['sim_time_s'] - results['start_s']
     cpu = {n['name']: n['cpu_s'] for n in results['nodes'] if n.get('cpu_s') is not None}
     cpu['orchestrator'] = results.get('orchestrator_cpu_s')

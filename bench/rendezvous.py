@@ -15,15 +15,15 @@ says how loaded the machine was.
 from __future__ import annotations
 
 import argparse
-import json
 import os
 import statistics
-import subprocess
 import sys
-import tempfile
 from pathlib import Path
 
 from nmpc_guidance import figures as figures_mod
+
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+from orchestrated import run_scenario  # noqa: E402  (bench/orchestrated.py, next to this file)
 
 MODES = ('processes', 'in-process')
 RUN_TIMEOUT_S = 1800.0
@@ -35,18 +35,10 @@ def load() -> str:
 
 def once(scenario: str, mode: str, seed: int | None = None) -> dict:
     """One run of the scenario; its figures (raises RuntimeError if the run failed)."""
-    with tempfile.TemporaryDirectory(prefix='bench-rendezvous-') as folder:
-        out = Path(folder) / 'run'
-        command = [sys.executable, '-m', 'gnc_sim.orchestrator', 'run', scenario, '--out', str(out), '--no-progress']
-        command += ['--in-process'] if mode == 'in-process' else []
-        command += [] if seed is None else ['--seed', str(seed)]
-        proc = subprocess.run(command, capture_output=True, text=True, timeout=RUN_TIMEOUT_S)
-        results_file = out / 'results.json'
-        results = json.loads(results_file.read_text()) if results_file.exists() else {}
-        if proc.returncode != 0 or results.get('status') != 'ok':
-            tail = (proc.stderr.strip().splitlines() or [''])[-1]
-            raise RuntimeError(f'{scenario} ({mode}) failed with exit code {proc.returncode}: {tail}')
-        solve = figures_mod.solve_times(out)
+    args = ['--no-progress'] + (['--in-process'] if mode == 'in-process' else []) + \
+        ([] if seed is None else ['--seed', str(seed)])
+    results, _, solve = run_scenario(scenario, args, figures_mod.solve_times, f'{scenario} ({mode})', RUN_TIMEOUT_S,
+                                     prefix='bench-rendezvous-')
     figures = results['figures']
     wall, sim = results['wall_time_s'], results['sim_time_s'] - results['start_s']
     return dict(wall_s=wall, ticking_s=results['phases_s']['ticking'], ticks_per_s=results['ticks_per_s'],
