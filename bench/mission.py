@@ -47,7 +47,13 @@ def once(scenario: str, mode: str, overrides=()) -> dict:
     return dict(wall_s=results['wall_time_s'], real_time_factor=sim / results['wall_time_s'],
                 ticks=results['ticks'], ticks_per_s=results['ticks_per_s'], phases_s=results['phases_s'],
                 figures_s=float(figures_s.group(1)) if figures_s else None, cpu_s=cpu, decisions_s=decisions,
-                final_distance_m=results['figures'].get('final_distance_m'))
+                summary=_summary(results))
+
+
+def _summary(results: dict) -> str:
+    """The scenario's key figures (results.json ``summary``) as ``name=value``: the same in every mode
+    and repeat of a scenario, which the reader can check line by line."""
+    return ', '.join(f'{name}={value!r}' for name, value in (results.get('summary') or {}).items())
 
 
 def _decisions(path: Path) -> dict:
@@ -69,7 +75,7 @@ def _describe(label: str, row: dict) -> str:
     return (f'  {label}: {row["wall_s"]:.1f} s wall, real-time factor {row["real_time_factor"]:.0f}, '
             f'{row["ticks"]} ticks at {row["ticks_per_s"]:.0f} ticks/s; start-up {phases["startup"]:.1f} s, '
             f'ticking {phases["ticking"]:.1f} s, shut-down {phases["shutdown"]:.1f} s, figures {figures} s; '
-            f'CPU s: {cpu}; guidance wall s: {decisions or "-"}')
+            f'CPU s: {cpu}; guidance wall s: {decisions or "-"}; figures: {row["summary"] or "-"}')
 
 
 def run(repeats: int = 1, modes=MODES, end_s: float | None = None, halves: bool = True,
