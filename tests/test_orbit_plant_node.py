@@ -160,6 +160,16 @@ class Commander(TestProcessNode):
     def _on_status(self, msg):
         self.status = msg
 
+    def _stamp_ns(self, t_ns: int, spacecraft: str, stamp_s) -> int:
+        """The command's stamp: the tick, a given time [s], or NEWEST_STATE: the newest state of the
+        spacecraft this node has received (as guidance stamps: with the plant state it decided from,
+        which the plant has always reached, whereas the tick may be ahead of it under load)."""
+        if not stamp_s:
+            return t_ns
+        if stamp_s[0] == NEWEST_STATE:
+            return max(self.states[spacecraft])
+        return round(stamp_s[0] * NS)
+
     def _on_tick(self, t_ns: int) -> bool:
         from rclpy.duration import Duration
         used = set()
@@ -167,7 +177,7 @@ class Commander(TestProcessNode):
             topic, spacecraft, frame, start_s, duration_s, dv, *stamp_s = command
             msg = self.ImpulseCommand(spacecraft=spacecraft, burn_duration_s=duration_s)
             msg.header.frame_id = frame
-            self.lockstep.time_msg(round(stamp_s[0] * NS) if stamp_s else t_ns, msg.header.stamp)
+            self.lockstep.time_msg(self._stamp_ns(t_ns, spacecraft, stamp_s), msg.header.stamp)
             self.lockstep.time_msg(round(start_s * NS), msg.burn_start)
             msg.delta_v_eci_mps.x, msg.delta_v_eci_mps.y, msg.delta_v_eci_mps.z = dv
             self.pubs[topic].publish(msg)
@@ -194,7 +204,11 @@ BAD_COMMANDS = {   # published at t = 0 unless said otherwise -> what the error 
     'overlap': ((S, 'servicer', 'eci', 100.0, 30.0, (1.0, 0.0, 0.0)), 'overlaps'),
     'future stamp': ((S, 'servicer', 'eci', 150.0, 30.0, (1.0, 0.0, 0.0), 5000.0), 'is after the newest state'),
 }
-PAST = ((S, 'servicer', 'eci', 150.0, 30.0, (1.0, 0.0, 0.0)), 'in the past')   # published at t = 200 s
+NEWEST_STATE = 'newest state'
+# published at t = 200 s, stamped with the newest servicer state the commander has: stamped with the
+# tick, it was rejected as ahead of the plant's newest state instead whenever the commander's tick ran
+# before the plant's (seen once under load 16)
+PAST = ((S, 'servicer', 'eci', 150.0, 30.0, (1.0, 0.0, 0.0), NEWEST_STATE), 'in the past')
 
 
 ACCELERATION_LIMIT = ('thrust_limit:=acceleration', 'max_acceleration_mps2:=5.0')
@@ -259,7 +273,9 @@ def test_a_commanded_burn_is_flown_whatever_the_tick_phase_and_every_bad_command
     states, log_dir, applied = fly(tmp_path, fast_env, ros_domain.domain_id, 10.0, plan)
     log = (log_dir / 'orbit_plant.log').read_text()
     for label, (_, words) in list(BAD_COMMANDS.items()) + [('past', PAST)]:
-        assert any('rejected, no thrust' in line and words in line for line in log.splitlines()), (label, log)
+        assert any('rejected, no thrust' in line and words in line for line in log.splitlines()), \
+            f"{label}: no rejection saying {words!r}; the plant's rejections:\n" + '\n'.join(
+                line for line in log.splitlines() if 'rejected' in line)
     assert log.count('rejected, no thrust') == len(BAD_COMMANDS) + 1
     assert log.count('burn scheduled for servicer') == 1
     check_applied_burns(applied, GOOD_BURN)

@@ -158,6 +158,13 @@ def perigee_radii(orbits: Table1Orbits = None):
     return orbits.a * (1 - orbits.e)
 
 
+# SLSQP's iteration count depends on the machine's floating-point kernels (OpenBLAS picks them by
+# CPU): under 200 on the machines the suite passed on before, 220 on an AMD EPYC, where 200 stopped it with the answer
+# already converged (constraints 7e-12, objective equal to 1e-11). The limit only guards against a
+# runaway, so it is set far above both.
+SLSQP_MAX_ITERATIONS = 1000
+
+
 def rounding_adjustment(orbits: Table1Orbits = None):
     """Smallest change of the rounded columns (orbits 2-5: a, e, omega) that makes every pair exactly tangent.
 
@@ -187,7 +194,7 @@ def rounding_adjustment(orbits: Table1Orbits = None):
 
     result = minimize(lambda z: float(np.sum(z[:12] ** 2)), np.zeros(17), jac=lambda z: np.r_[2 * z[:12], np.zeros(5)],
                       constraints=[dict(type='eq', fun=residuals)], method='SLSQP',
-                      options=dict(maxiter=200, ftol=1e-12))
+                      options=dict(maxiter=SLSQP_MAX_ITERATIONS, ftol=1e-12))
     if not result.success:
         raise RuntimeError(f'rounding_adjustment: SLSQP failed: {result.message}')
     adjusted, thetas = unpack(result.x)
