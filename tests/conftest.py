@@ -32,3 +32,18 @@ def ros_env(ros_domain):
 def ros_domain_factory():
     """For module-scoped fixtures: ``with ros_domain_factory() as lease: ... lease.env()``."""
     return acquire_domain
+
+
+def pytest_collection_modifyitems(config, items):
+    """``./gnc test`` (pytest-xdist, ``--dist loadfile --no-loadscope-reorder``) hands out whole
+    files in the order of this list: first the files marked ``heavy`` (minutes of CPU), so that
+    they run beside the rest instead of last, then the others by their number of tests, most first
+    (xdist's own reordering, which ``--no-loadscope-reorder`` turns off so that this order holds).
+    ``--dist loadgroup`` would be finer, but under pytest 9.2 it ignores the groups
+    (pytest-dev/pytest-xdist#1386)."""
+    files: dict[str, list] = {}
+    for item in items:
+        files.setdefault(item.nodeid.split('::', 1)[0], []).append(item)
+    order = sorted(files.values(), key=lambda tests: (not any(t.get_closest_marker('heavy') for t in tests),
+                                                       -len(tests)))
+    items[:] = [item for tests in order for item in tests]

@@ -1,14 +1,14 @@
 """Batch closed-loop detumbling: the fused kernel against the validated modules, the closed loop
 against DOP853, zero-order hold, and the paper's qualitative results (Sec. IV.A, Table 1).
 
-Tests that need many orbits at ~1 rad/s (cases A and A*, the step-halving run) take minutes on
+Tests that need many orbits at ~1 rad/s (the step-halving run here; cases A and A* in
+test_detumble_case_a.py, a file of their own so that they run beside this one) take minutes on
 this machine. They are part of the suite (the issue asks for each); GNC_QUICK=1 skips them in a
 development loop.
 """
 
 from __future__ import annotations
 
-import os
 
 import numpy as np
 import pytest
@@ -22,17 +22,11 @@ from gnc_core.detumble import laws, metrics, paper_cases
 from gnc_core.detumble import simulate as sim
 from gnc_core.detumble.kernel import ClosedLoop
 
-LONG = pytest.mark.skipif(bool(os.environ.get('GNC_QUICK')),
-                          reason='minutes long: unset GNC_QUICK to run')
+from _detumble_runs import LONG, MAX_STEP, STEP_ANGLE, run
+
+pytestmark = pytest.mark.heavy     # the step-halving run and case B's fixture: minutes
+
 ORBIT_RATE = 2 * np.pi / paper_cases.PERIOD
-STEP_ANGLE = 0.1  # rad per step (simulate's default): halving it and MAX_STEP moves case B's
-MAX_STEP = 5.0  # s                                   t_95, t_F by < 1e-4 orbit (test below)
-
-
-def run(case, **overrides):
-    kwargs = dict(case, step_angle=STEP_ANGLE, max_step=MAX_STEP)
-    kwargs.update(overrides)
-    return sim.simulate(**kwargs)
 
 
 # --- the fused kernel and the closed loop --------------------------------------------------------
@@ -263,7 +257,7 @@ def test_bad_inputs_raise_naming_the_argument(override, name):
         sim.simulate(**dict(paper_cases.case_b(0.01), **override))
 
 
-# --- long: cases A, A* and the step-halving test --------------------------------------------------
+# --- long: the step-halving test --------------------------------------------------
 
 @LONG
 def test_step_halving_moves_t95_and_tf_by_less_than_1e_3_orbit(case_b_result):
@@ -272,32 +266,3 @@ def test_step_halving_moves_t95_and_tf_by_less_than_1e_3_orbit(case_b_result):
     fine = run(paper_cases.case_b(2.0), step_angle=STEP_ANGLE / 2, max_step=MAX_STEP / 2, stop_when_at_rest=True)
     assert abs(fine.t95_orbits[0] - case_b_result.t95_orbits[0]) < 1e-3
     assert abs(fine.tF_orbits[0] - case_b_result.tF_orbits[0]) < 1e-3
-
-
-@LONG
-def test_case_a_needs_more_than_five_orbits():
-    result = run(paper_cases.case_a(5.05))
-    assert np.isnan(result.tF_orbits[0])  # not at rest after 5.05 orbits
-
-
-@LONG
-def test_case_a_star_ends_in_a_pure_spin_about_e2_at_the_predicted_rate():
-    # Paper: with Omega = 0 the spacecraft ends spinning about e2 (max inertia) at J2 w2 = b_hat^T (I w0)
-    # (b fixed in inertial space, h . b_hat conserved). Prediction computed here with scipy's rotation:
-    # errata say ~0.83 rad/s (the paper prints 0.41). Ours: |w| within 1e-4 of it after 4 orbits,
-    # the transverse rate decaying orbit after orbit (2.8 % of w2 after 4 orbits).
-    result = run(paper_cases.case_a_star(4.0), record_interval=paper_cases.PERIOD)
-    b_orbit = field.field_orbit_frame(0.0, paper_cases.RADIUS, 0.0, paper_cases.INCLINATION_A, 0.0, 0.0, 0.0,
-                                      field.PAPER_DIPOLE)
-    b_hat = Rotation.from_quat(quat.normalize(paper_cases.Q0_AB)).inv().apply(b_orbit / np.linalg.norm(b_orbit))
-    predicted = b_hat @ (paper_cases.MOMENTS * paper_cases.OMEGA0_AB) / paper_cases.MOMENTS[1]
-    assert predicted == pytest.approx(0.83, abs=0.01)
-    omega = result.final_omega_body[0]
-    assert np.linalg.norm(omega) == pytest.approx(abs(predicted), rel=1e-3)
-    transverse = np.hypot(result.history['omega'][0][:, 0], result.history['omega'][0][:, 2])
-    assert np.all(np.diff(transverse[1:]) < 0.0)
-    assert transverse[-1] < 0.05 * abs(omega[1])
-    # Errata: w ends parallel to b (alpha -> 0), not antiparallel as the paper's Fig. 5 reading says:
-    # h . b_hat > 0 is conserved. Alpha from the final attitude and the frozen field.
-    b_final = quat.rotate(result.final_quaternion[0], b_orbit)
-    assert metrics.rate_field_angle(omega, b_final) < 0.05

@@ -20,7 +20,7 @@ from pathlib import Path
 import pytest
 
 # Three missions of ~1 minute each on an idle machine (a few on a loaded one) in the module's fixture.
-pytestmark = [pytest.mark.ros, pytest.mark.timeout(1500)]
+pytestmark = [pytest.mark.ros, pytest.mark.heavy, pytest.mark.timeout(1500)]
 
 QUICK = ['sim_clock.step_s=1.0', 'sim_clock.end_s=6000.0', 'attitude_plant.control_period_s=1.0',
          'detumble_ctrl.control_period_s=1.0', 'attitude_plant.initial_rate_radps=[0.02,-0.03,-0.015]',
