@@ -42,7 +42,10 @@ spacecraft.
 
 Spacecraft configuration (``SpacecraftConfig``: ``thrust_n``, ``mass_kg`` (wet, at the start),
 ``isp_s``, ``propellant_kg``; defaults: the NMPC paper's servicer, T = 10 kN, Isp = 300 s and the
-354 kg its (24) implies, with 220 kg of propellant) gives the two physical limits, on by default:
+354 kg its (24) implies, with 220 kg of propellant) gives the two physical limits, on by default,
+computed by ``gnc_core.propulsion.Propulsion`` (the same code guidance plans its impulses with, from
+its onboard model of the spacecraft; a value within 1e-9 relative of a limit is at it, so a burn
+planned exactly at the limit is flown):
 
 - per-burn delta-v (``delta_v_limit = 'propellant'``): the rocket equation over the propellant
   left, dv_max = Isp g0 ln(m / m_dry) with m = m_dry + the propellant left when the burn starts.
@@ -78,15 +81,16 @@ import numpy as np
 
 from gnc_core.orbit import cowell, elements, j2_mean, periodic
 from gnc_core.orbit.constants import STANDARD, EarthConstants
+from gnc_core.propulsion import G0, Propulsion, within
 
 NS_PER_S = 1_000_000_000
-G0 = 9.80665                      # standard gravity [m/s^2] of the rocket equation
 EQUATORIAL_RADIUS_M = 6378.137e3  # the surface the perigee must clear (whatever the constant set)
 TRUTH_MODELS = ('cowell', 'paper')
 THRUST_LIMITS = ('none', 'acceleration', 'thrust')
 DELTA_V_LIMITS = ('none', 'propellant')
 IMPACT_ALTITUDE_M = 100e3         # default floor [m] above the equatorial radius (the Karman line)
 PAPER_MAP = 'appendix_a'
+_DEFAULT_PROPULSION = Propulsion()
 
 
 class CommandRejected(ValueError):
@@ -97,49 +101,51 @@ class CommandRejected(ValueError):
 class SpacecraftConfig:
     """One spacecraft: name, initial Cartesian ECI state (6,) [m, m/s], disturbance, and its
     propulsion: thrust [N], initial (wet) mass [kg], specific impulse [s], propellant [kg] (of the
-    mass). Defaults: the NMPC paper's servicer (T = 10 kN, Isp = 300 s, and the 354 kg that (24)
-    implies with a 1 km/s burn in 30 s); 220 kg of propellant (not in the paper: a budget of
-    2,858 m/s that covers the paper's own flight, 2.56 km/s, with 10 % to spare)."""
+    mass), as ``gnc_core.propulsion.Propulsion`` (``propulsion``; its defaults: the NMPC paper's
+    servicer, T = 10 kN, Isp = 300 s, the 354 kg that (24) implies, and our 220 kg of propellant)."""
 
     name: str
     rv0: tuple
     disturbance_fraction_of_j2: float = 0.0
-    mass_kg: float = 354.0
-    isp_s: float = 300.0
-    thrust_n: float = 10000.0
-    propellant_kg: float = 220.0
+    mass_kg: float = _DEFAULT_PROPULSION.mass_kg
+    isp_s: float = _DEFAULT_PROPULSION.isp_s
+    thrust_n: float = _DEFAULT_PROPULSION.thrust_n
+    propellant_kg: float = _DEFAULT_PROPULSION.propellant_kg
 
     def __post_init__(self):
-        for field, value in (('mass_kg', self.mass_kg), ('isp_s', self.isp_s), ('thrust_n', self.thrust_n)):
-            if not (math.isfinite(value) and value > 0):
-                raise ValueError(f'{self.name}.{field} must be finite and > 0, got {value!r}')
-        if not (math.isfinite(self.propellant_kg) and 0 <= self.propellant_kg < self.mass_kg):
-            raise ValueError(f'{self.name}.propellant_kg must be >= 0 and below {self.name}.mass_kg '
-                             f'({self.mass_kg!r} kg: the dry mass must be > 0), got {self.propellant_kg!r}')
+        try:
+            propulsion = Propulsion(thrust_n=self.thrust_n, mass_kg=self.mass_kg, isp_s=self.isp_s,
+                                    propellant_kg=self.propellant_kg)
+        except ValueError as exc:
+            raise ValueError(f'{self.name}.{exc}') from None
+        object.__setattr__(self, '_propulsion', propulsion)
+
+    @property
+    def propulsion(self) -> Propulsion:
+        """The spacecraft's propulsion (gnc_core.propulsion): the limits of its burns."""
+        return self._propulsion
 
     @property
     def exhaust_velocity_mps(self) -> float:
         """Isp g0 [m/s]."""
-        return self.isp_s * G0
+        return self.propulsion.exhaust_velocity_mps
 
     @property
     def dry_mass_kg(self) -> float:
-        return self.mass_kg - self.propellant_kg
+        return self.propulsion.dry_mass_kg
 
     @property
     def delta_v_capacity_mps(self) -> float:
         """The whole propellant's delta-v, Isp g0 ln(m0 / m_dry) [m/s] (the rocket equation)."""
-        return self.exhaust_velocity_mps * math.log(self.mass_kg / self.dry_mass_kg)
+        return self.propulsion.delta_v_capacity_mps
 
     @property
     def max_acceleration_mps2(self) -> float:
         """Thrust over the initial mass [m/s^2]: the strictest acceleration limit."""
-        return self.thrust_n / self.mass_kg
+        return self.propulsion.max_acceleration_mps2
 
     def describe(self) -> str:
-        return (f'{self.name}: thrust {self.thrust_n:g} N, mass {self.mass_kg:g} kg of which propellant '
-                f'{self.propellant_kg:g} kg, Isp {self.isp_s:g} s (delta-v capacity '
-                f'{self.delta_v_capacity_mps:.6g} m/s, acceleration up to {self.max_acceleration_mps2:.6g} m/s^2)')
+        return f'{self.name}: {self.propulsion.describe()}'
 
 
 @dataclasses.dataclass(frozen=True)
@@ -371,7 +377,7 @@ class OrbitPlant:
         if self.config.delta_v_limit == 'propellant':
             dv_norm = float(np.linalg.norm(dv))
             dv_max = self.delta_v_left(spacecraft)
-            if dv_norm > dv_max:
+            if not within(dv_norm, dv_max):
                 left = self.propellant_left(spacecraft)
                 raise CommandRejected(
                     f"delta-v {dv_norm:.6g} m/s exceeds the {spacecraft}'s per-burn limit {dv_max:.6g} m/s "
@@ -386,7 +392,7 @@ class OrbitPlant:
         if limit == 'thrust':
             mass = self.mass_at(spacecraft, burn_start_ns)
             thrust = mass * accel_norm
-            if thrust > sc.thrust_n:
+            if not within(float(np.linalg.norm(dv)), sc.propulsion.thrust_delta_v(duration_s, mass)):
                 raise CommandRejected(
                     f"thrust {thrust:.6g} N (acceleration |delta_v|/burn_duration_s {accel_norm:.6g} m/s^2 x mass "
                     f"{mass:.6g} kg) is above the limit: the {spacecraft}'s thrust {spacecraft}.thrust_n = "
@@ -422,13 +428,12 @@ class OrbitPlant:
         """The per-burn delta-v limit [m/s]: the rocket equation over the propellant left once the
         burns scheduled are flown, Isp g0 ln(m0 / m_dry) - committed delta-v (>= 0)."""
         sc = self.config.spacecraft[self.index[spacecraft]]
-        return max(0.0, sc.delta_v_capacity_mps - self.committed_delta_v(spacecraft))
+        return sc.propulsion.delta_v_left(self.committed_delta_v(spacecraft))
 
     def propellant_left(self, spacecraft: str) -> float:
         """Propellant left once the burns scheduled are flown [kg] (the rocket equation)."""
         sc = self.config.spacecraft[self.index[spacecraft]]
-        mass = sc.mass_kg * math.exp(-self.committed_delta_v(spacecraft) / sc.exhaust_velocity_mps)
-        return max(0.0, mass - sc.dry_mass_kg)
+        return sc.propulsion.propellant_left(self.committed_delta_v(spacecraft))
 
     def end_condition(self) -> EndCondition | None:
         """An impact (below ``impact_altitude_m``) or escape of any spacecraft at ``t_ns``, or None."""

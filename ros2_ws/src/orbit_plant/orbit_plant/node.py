@@ -54,6 +54,7 @@ from rclpy.node import Node
 from gnc_core.orbit.constants import CONSTANT_SETS, constants_by_name
 from gnc_sim import authority, health, lockstep
 from gnc_sim.lockstep import ParameterError
+from gnc_sim.propulsion_params import declare_propulsion
 
 from orbit_plant import core
 
@@ -164,23 +165,9 @@ def plant_config(node: Node) -> core.PlantConfig:
             node, f'{n}.disturbance_fraction_of_j2', 0.0,
             f'Bound of the random disturbance acceleration of {n} as a fraction of its local J2 acceleration '
             '(the paper: about 0.1; 0 = off)'), minimum=0.0)
-        defaults = core.SpacecraftConfig(n, tuple(float(c) for c in rv))
-        mass = lockstep.number(f'{n}.mass_kg', lockstep.declare(
-            node, f'{n}.mass_kg', defaults.mass_kg, f'Initial (wet) mass of {n} [kg] (the NMPC paper\'s (24) implies '
-            '354 kg)'), strictly_above=0.0)
-        isp = lockstep.number(f'{n}.isp_s', lockstep.declare(
-            node, f'{n}.isp_s', defaults.isp_s, f'Specific impulse of {n} [s] (the paper: 300 s)'), strictly_above=0.0)
-        thrust = lockstep.number(f'{n}.thrust_n', lockstep.declare(
-            node, f'{n}.thrust_n', defaults.thrust_n, f'Thrust of {n} [N] (the paper: 10 kN); thrust_limit '
-            "'thrust' refuses a burn that needs more"), strictly_above=0.0)
-        propellant = lockstep.number(f'{n}.propellant_kg', lockstep.declare(
-            node, f'{n}.propellant_kg', defaults.propellant_kg, f'Propellant of {n} at the start [kg], part of '
-            f'{n}.mass_kg: the delta-v budget Isp g0 ln(m0 / (m0 - propellant)) (220 kg: 2,858 m/s)'), minimum=0.0)
-        if propellant >= mass:
-            raise ParameterError(f'{n}.propellant_kg', f'must be below {n}.mass_kg = {mass!r} kg (the dry mass '
-                                 f'must be > 0), got {propellant!r}')
-        spacecraft.append(core.SpacecraftConfig(n, tuple(float(c) for c in rv), fraction, mass, isp, thrust,
-                                                propellant))
+        propulsion = declare_propulsion(node, f'{n}.', n)
+        spacecraft.append(core.SpacecraftConfig(n, tuple(float(c) for c in rv), fraction, propulsion.mass_kg,
+                                                propulsion.isp_s, propulsion.thrust_n, propulsion.propellant_kg))
     config = core.PlantConfig(tuple(spacecraft), truth_model, constants, step, interval, seed, limit,
                               max_acc, model_mass, dv_limit, floor)
     if truth_model == 'paper':
@@ -202,6 +189,12 @@ def declare_parameters(node) -> core.PlantConfig:
     lockstep.participant_parameters(node)
     declare_command_sender(node)
     return plant_config(node)
+
+
+def truth_models(config: core.PlantConfig) -> dict:
+    """What this configuration is the truth of, for ``check``'s comparison with the onboard models other
+    nodes fly by (gnc_sim.orchestrator.scenario): ``{'propulsion/<name>': Propulsion}``."""
+    return {f'propulsion/{s.name}': s.propulsion for s in config.spacecraft}
 
 
 class OrbitPlantNode(Node):
