@@ -49,6 +49,11 @@ orbit_plant:
     constants: standard
     integration_step_s: 5.0
     servicer:
+      <<: &servicer_propulsion           # the servicer's propulsion: the plant's truth and guidance's onboard model
+        thrust_n: 10000.0                # the NMPC paper's 10 kN
+        mass_kg: 354.0                   # wet, at the start (what the paper's (24) implies)
+        isp_s: 300.0                     # the paper's 300 s
+        propellant_kg: 220.0             # ours: 2,858 m/s (orbit_plant README)
       initial_state: paper_example
       disturbance_fraction_of_j2: 0.1
     target:
@@ -60,7 +65,8 @@ guidance:
     process_model: paper            # the paper's (25); or first_order (the full first-order map) or cowell
     constants: standard
     burn_duration_s: 30.0
-    u_max_mps2: 40.0
+    u_max_mps2: 40.0                # the paper's bound; the onboard model below bounds each impulse too
+    propulsion: *servicer_propulsion
     correction_bound_mps: 100.0
     final_horizon_factors: [0.5, 2.0]
     ga:

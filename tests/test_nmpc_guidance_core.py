@@ -18,8 +18,10 @@ from gnc_core.guidance import ga, nmpc
 from gnc_core.guidance.prediction import ProcessModel
 from gnc_core.guidance.reference import design_reference
 from gnc_core.guidance.table1 import example_states
+from gnc_core.propulsion import Propulsion
 
 from nmpc_guidance import core
+from orbit_plant import core as plant_core                # the truth, to check what it flies (tests only)
 
 SMALL_GA = ga.GASettings(population=6, generations=3)     # sequencing tests: the GA's quality is not tested here
 
@@ -110,7 +112,7 @@ def test_no_feasible_candidate_falls_back_to_the_reference_impulse(reference):
     """A horizon whose every candidate leaves on an unbound orbit (as in test_nmpc_problems: a 5 km/s
     reference impulse, +-100 m/s box): the target is not reachable in the horizon. The decision is
     the reference impulse, reported, not raised, and the sequence goes on."""
-    plan = plan_for(reference, u_max=None)
+    plan = plan_for(reference, u_max=None, propulsion=None)          # no bound at all
     t0 = plan.decision_time(1)
     rv = reference.state(t0)
     plan.reference_dv[0] = 5000.0 * rv[3:] / np.linalg.norm(rv[3:])
@@ -148,6 +150,87 @@ def test_reference_impulses_above_u_max_are_clipped_and_solutions_respect_it(ref
     d = plan.decide(plan.decision_time(2), reference.state(plan.decision_time(2)),
                     reference.target_state(plan.decision_time(2)))
     assert np.linalg.norm(d.delta_v) <= 30.0 + 1e-9
+
+
+def _plant(propulsion: Propulsion) -> plant_core.OrbitPlant:
+    """The orbit plant with the spacecraft guidance believes it flies (limits on, its defaults)."""
+    servicer, target = example_states()
+    fields = dict(thrust_n=propulsion.thrust_n, mass_kg=propulsion.mass_kg, isp_s=propulsion.isp_s,
+                  propellant_kg=propulsion.propellant_kg)
+    return plant_core.OrbitPlant(plant_core.PlantConfig(
+        (plant_core.SpacecraftConfig('servicer', tuple(servicer), **fields),
+         plant_core.SpacecraftConfig('target', tuple(target)))), 0)
+
+
+def test_the_bound_the_old_u_max_let_through_is_refused_by_the_plant_the_onboard_model_plans_one_it_flies(
+        reference):
+    """u_max = 40 m/s^2 allows 1,200 m/s in a 30 s burn; the paper's servicer (10 kN, 354 kg) flies at most
+    10000 / 354 x 30 = 847.46 m/s (F = m a). A reference impulse of 1,100 m/s along the velocity: planned
+    with u_max alone (the old bound) the impulse is above 847 m/s whatever the GA's +-100 m/s correction
+    (|dv| >= 1100 - 100 sqrt(3) = 927 m/s) and the plant refuses it on its thrust; planned with the onboard
+    model, it is held to 847.46 m/s and the plant schedules it."""
+    paper = Propulsion()
+    most = paper.thrust_n / paper.mass_kg * 30.0
+    for propulsion in (None, paper):
+        for how in ('fallback', 'solve'):
+            plan = plan_for(reference, propulsion=propulsion)
+            t0 = plan.decision_time(1)
+            rv = reference.state(t0)
+            plan.reference_dv[0] = 1100.0 * rv[3:] / np.linalg.norm(rv[3:])
+            d = (plan.fallback(t0, 'no state') if how == 'fallback'
+                 else plan.decide(t0, rv, reference.target_state(t0)))
+            norm = float(np.linalg.norm(d.delta_v))
+            plant = _plant(paper)
+            start_ns = round(d.burn_start * 1e9)
+            if propulsion is None:
+                assert 927.0 < norm <= 1200.0 * (1 + 1e-12), (how, norm)
+                with pytest.raises(plant_core.CommandRejected, match="servicer's thrust servicer.thrust_n = 10000 N"):
+                    plant.schedule('servicer', start_ns, d.burn_duration, d.delta_v)
+            else:
+                assert norm == pytest.approx(most, rel=1e-12), how      # held to the thrust bound, not below
+                assert 'held to the bound 847.458 m/s' in d.message and 'thrust 847.458 m/s' in d.message, d.message
+                plant.schedule('servicer', start_ns, d.burn_duration, d.delta_v)
+                assert len(plant.burns) == 1
+
+
+def test_each_impulse_is_bounded_by_the_propellant_left_after_the_burns_commanded(reference):
+    """A servicer with 20 kg of propellant: 300 g0 ln(354 / 334) = 171.1 m/s in all. Impulse 1 of the
+    reference (69.3 m/s) fits; impulse 2 (169.6 m/s) does not fit in the 101.7 m/s left. Without the model
+    guidance commands it and the plant refuses it on its propellant; with it, guidance commands what is
+    left (the rocket equation in closed form) and the plant flies it; nothing is left for impulse 3."""
+    small = Propulsion(propellant_kg=20.0)
+    capacity = small.isp_s * 9.80665 * math.log(small.mass_kg / (small.mass_kg - small.propellant_kg))
+    for propulsion in (None, small):
+        plan = plan_for(reference, propulsion=propulsion)
+        plant = _plant(small)
+        first = plan.fallback(plan.decision_time(1), 'no state')
+        plant.schedule('servicer', round(first.burn_start * 1e9), first.burn_duration, first.delta_v)
+        assert np.array_equal(first.delta_v, reference.impulses.delta_v[0]) and first.message == 'no state'
+        second = plan.fallback(plan.decision_time(2), 'no state')
+        plant.step_to(round(plan.decision_time(2) * 1e9))          # burn 1 flown
+        left = capacity - np.linalg.norm(first.delta_v)
+        if propulsion is None:
+            assert np.array_equal(second.delta_v, reference.impulses.delta_v[1])
+            with pytest.raises(plant_core.CommandRejected, match="exceeds the servicer's per-burn limit 101.749 m/s"):
+                plant.schedule('servicer', round(second.burn_start * 1e9), second.burn_duration, second.delta_v)
+        else:
+            assert np.linalg.norm(second.delta_v) == pytest.approx(left, rel=1e-9)
+            assert 'propellant left 101.749 m/s' in second.message, second.message
+            plant.schedule('servicer', round(second.burn_start * 1e9), second.burn_duration, second.delta_v)
+            assert plan.impulse_bound() == pytest.approx(0.0, abs=1e-9)
+
+
+def test_the_configured_bound_is_the_least_of_u_max_and_the_onboard_model():
+    paper = Propulsion()
+    config = core.GuidanceConfig(model=ProcessModel('first_order'))
+    assert config.propulsion == paper                              # the paper's servicer, as the plant's default
+    assert config.impulse_bound() == pytest.approx(10000.0 / 354.0 * 30.0, rel=1e-12)
+    assert config.impulse_bound(2500.0) == pytest.approx(paper.delta_v_capacity_mps - 2500.0, rel=1e-12)
+    assert core.GuidanceConfig(model=ProcessModel('first_order'), u_max=10.0).impulse_bound() == 300.0
+    assert core.GuidanceConfig(model=ProcessModel('first_order'), propulsion=None).impulse_bound() == 1200.0
+    assert core.GuidanceConfig(model=ProcessModel('first_order'), propulsion=None, u_max=None).impulse_bound() is None
+    with pytest.raises(ValueError, match='propulsion'):
+        core.GuidanceConfig(model=ProcessModel('first_order'), propulsion={'thrust_n': 1.0})
 
 
 def test_decision_lead_gives_the_exact_burn_start_and_predicts_the_feedback_to_it(reference):

@@ -154,6 +154,8 @@ def test_decisions_park_the_tick_bad_states_are_rejected_and_a_missing_state_fal
     ('ga.crossover_rate', '-0.1', 'must be >= 0.0'),
     ('process_model', 'euler', 'must be one of paper, first_order, cowell'),
     ('u_max_mps2', '0.0', 'must be > 0.0'),
+    ('propulsion.thrust_n', '0.0', 'must be > 0.0'),
+    ('propulsion.propellant_kg', '354.0', 'must be below propulsion.mass_kg = 354.0 kg'),
     ('reference.transfer_time_s', '3000.0', 'no smooth 5-impulse reference'),
     ('reference.source', 'later', 'must be one of paper_example, file, online'),
     ('reference.max_transfer_time_s', '-1.0', 'must be > 0.0'),

@@ -116,3 +116,32 @@ def test_either_a_reference_or_a_designer(reference):
         mission.MissionGuidance(_config(), mission.MissionSettings())
     with pytest.raises(ValueError, match='either a reference'):
         mission.MissionGuidance(_config(), mission.MissionSettings(), reference=reference, designer=lambda s, t: None)
+
+
+def test_the_hold_burns_are_bounded_by_the_propellant_left_after_every_burn_commanded(reference):
+    """A servicer whose propellant covers the reference's 738.06 m/s and 0.01 m/s more (the rocket
+    equation solved for the propellant): the plan's impulses (fallbacks: the reference's) fit, then
+    the first hold burn, which would need some 5 cm/s to take out a 5 cm/s drift, is held to the 0.01 m/s
+    left, says so, and the next hold has nothing left."""
+    from gnc_core.propulsion import G0, Propulsion
+    total = float(np.linalg.norm(reference.impulses.delta_v, axis=1).sum())
+    m0, isp = 354.0, 300.0
+    propellant = m0 * (1.0 - np.exp(-(total + 0.01) / (isp * G0)))
+    config = core.GuidanceConfig(model=ProcessModel('first_order'), horizon_ga=SMALL_GA, final_ga=SMALL_GA,
+                                 propulsion=Propulsion(mass_kg=m0, isp_s=isp, propellant_kg=float(propellant)))
+    guidance = mission.MissionGuidance(config, mission.MissionSettings(hold_period=300.0), reference=reference)
+    t_ns = 0
+    while guidance.mode == mission.FLYING:
+        t_ns = _ticks_of(guidance.due_ns, t_ns, 20000 * NS)
+        decision = guidance.fallback(t_ns, 'no state')
+        assert np.array_equal(decision.delta_v, reference.impulses.delta_v[decision.index - 1])
+    assert guidance.commanded_delta_v() == pytest.approx(total, rel=1e-12)
+    t_ns = _ticks_of(guidance.due_ns, t_ns, 20000 * NS)
+    target = reference.target_state(t_ns / NS)
+    servicer = target + np.array([0.0, 0.0, 0.0, 0.05, 0.0, 0.0])    # drifting away at 5 cm/s
+    hold = guidance.decide(t_ns, servicer, target)
+    assert hold.kind == mission.KIND_HOLD and np.linalg.norm(hold.delta_v) == pytest.approx(0.01, rel=1e-6)
+    assert 'held to the bound 0.01 m/s' in hold.message and 'propellant left 0.01 m/s' in hold.message, hold.message
+    assert guidance.commanded_delta_v() == pytest.approx(total + 0.01, rel=1e-9)
+    t_ns = _ticks_of(guidance.due_ns, t_ns + NS, 30000 * NS)
+    assert np.linalg.norm(guidance.decide(t_ns, servicer, target).delta_v) == pytest.approx(0.0, abs=1e-9)

@@ -27,6 +27,17 @@ Fallbacks (the reference command u_d is published instead of a solve):
   reachable in the horizon), or a solve that raises (``decide`` catches it and falls back).
 A fallback at impulse N-1 keeps the reference t_N; a fallback at impulse N publishes the
 reference's last impulse.
+
+Impulse bound: every impulse commanded (solved, velocity match, fallback, hold) is at most
+``GuidanceConfig.impulse_bound(spent)``: the smaller of u_max * burn (the paper's |u| <= u_max of
+(29)/(31)) and what the spacecraft can fly in that burn by guidance's onboard model of its
+propulsion (``gnc_core.propulsion``: thrust over the initial mass times the burn, and the rocket
+equation over the propellant left after ``spent``, the |dv| of every burn guidance commanded before).
+Guidance counts the burns it commanded, not those the plant reports flown: the plant flies only
+guidance's commands, so the commanded ones are at least the flown ones (a burn the plant refused
+still counts: the estimate of the propellant left is never above the truth), and the bound needs no
+input beyond the decision's own states (no wait on another topic, so no loss of determinism). A
+decision whose impulse is held to the bound says so in its message.
 """
 
 from __future__ import annotations
@@ -40,6 +51,7 @@ import numpy as np
 from gnc_core.guidance import ga, nmpc
 from gnc_core.guidance.prediction import ProcessModel
 from gnc_core.guidance.reference import SmoothReference
+from gnc_core.propulsion import ROUND_OFF, Propulsion
 
 NS_PER_S = 1_000_000_000
 FINAL_IMPULSE_MODES = ('feedback', 'predicted')
@@ -64,6 +76,8 @@ class GuidanceConfig:
     midcourse_fractions: not in the paper (default none): re-solve the free-final-time problem (31) from
     the feedback at these fractions of the last horizon (from the burn start of impulse N-1 to t_N), with
     a zero reference impulse (a correction burn), each moving t_N again.
+    propulsion: the onboard model of the servicer's propulsion (gnc_core.propulsion.Propulsion; default the
+    NMPC paper's servicer, as the orbit plant's) or None (no limit but u_max).
     """
 
     model: ProcessModel
@@ -81,6 +95,7 @@ class GuidanceConfig:
     final_impulse: str = 'feedback'
     decision_lead: float = 0.0
     midcourse_fractions: tuple = ()
+    propulsion: Propulsion | None = Propulsion()
 
     def __post_init__(self):
         if not isinstance(self.model, ProcessModel):
@@ -105,14 +120,35 @@ class GuidanceConfig:
         if not all(math.isfinite(f) and 0 < f < 1 for f in fractions) or list(fractions) != sorted(set(fractions)):
             raise ValueError(f'midcourse_fractions must be increasing, each in (0, 1), got {self.midcourse_fractions!r}')
         object.__setattr__(self, 'midcourse_fractions', fractions)
+        if self.propulsion is not None and not isinstance(self.propulsion, Propulsion):
+            raise ValueError(f'propulsion must be a gnc_core.propulsion.Propulsion or None, got {self.propulsion!r}')
 
     @property
     def burn_duration(self) -> float:
         return self.model.burn_duration
 
-    @property
-    def dv_max(self) -> float | None:
-        return None if self.u_max is None else self.u_max * self.burn_duration
+    def impulse_bound(self, spent_mps: float = 0.0) -> float | None:
+        """The largest |dv| [m/s] of the next impulse after burns of |dv| summing to spent_mps [m/s]:
+        the smaller of u_max * burn_duration and the onboard propulsion's ``burn_limit`` (thrust over the
+        initial mass times the burn; the rocket equation over the propellant left); None: no bound."""
+        bounds = [] if self.u_max is None else [self.u_max * self.burn_duration]
+        if self.propulsion is not None:
+            bounds.append(self.propulsion.burn_limit(self.burn_duration, spent_mps))
+        return min(bounds) if bounds else None
+
+    def bound_note(self, delta_v, spent_mps: float = 0.0) -> str:
+        """Why ``delta_v`` (3,) [m/s] is as long as it is, if it is held to ``impulse_bound`` (else '')."""
+        bound = self.impulse_bound(spent_mps)
+        if bound is None or delta_v is None or float(np.linalg.norm(delta_v)) < bound * (1.0 - ROUND_OFF):
+            return ''
+        parts = [] if self.u_max is None else [f'u_max * burn {self.u_max * self.burn_duration:.6g} m/s']
+        if self.propulsion is not None:
+            p = self.propulsion
+            parts += [f'thrust {p.thrust_delta_v(self.burn_duration):.6g} m/s ({p.thrust_n:g} N / {p.mass_kg:g} kg over '
+                      f'{self.burn_duration:g} s)',
+                      f'propellant left {p.delta_v_left(spent_mps):.6g} m/s ({spent_mps:.6g} of '
+                      f'{p.delta_v_capacity_mps:.6g} m/s commanded)']
+        return f'|dv| held to the bound {bound:.6g} m/s (the least of: {"; ".join(parts)})'
 
 
 @dataclasses.dataclass
@@ -258,8 +294,23 @@ class GuidancePlan:
             decision = self._reference_decision(k, t0, f'horizon {k}: solve failed ({exc}); keeping the reference '
                                                       f'impulse', time.perf_counter() - start)
         decision.feedback_time = float(t)
-        self.decisions.append(decision)
+        self._append(decision)
         return decision
+
+    def _append(self, decision: Decision) -> None:
+        """Record a decision (its message says if its impulse is held to the bound)."""
+        note = self.config.bound_note(decision.delta_v, self.commanded_delta_v())
+        if note:
+            decision.message = f'{decision.message}; {note}' if decision.message else f'impulse {decision.index}: {note}'
+        self.decisions.append(decision)
+
+    def commanded_delta_v(self) -> float:
+        """Sum of |dv| [m/s] of the impulses decided so far (what the next one's propellant bound counts)."""
+        return float(sum(np.linalg.norm(d.delta_v) for d in self.decisions if d.delta_v is not None))
+
+    def impulse_bound(self) -> float | None:
+        """The largest |dv| [m/s] of the next impulse (GuidanceConfig.impulse_bound after the ones decided)."""
+        return self.config.impulse_bound(self.commanded_delta_v())
 
     def _burn_start(self, t) -> float:
         """Burn start [s] of the next decision taken at time t: its planned burn start if that is still
@@ -273,7 +324,7 @@ class GuidancePlan:
         if k is None:
             raise RuntimeError('every impulse has been decided')
         decision = self._reference_decision(k, self._burn_start(t), reason, 0.0)
-        self.decisions.append(decision)
+        self._append(decision)
         return decision
 
     def _reference_decision(self, k, t0, reason, wall):
@@ -287,15 +338,17 @@ class GuidancePlan:
                         t_final=float(self.impulse_times[-1]), fallback=True, message=reason)
 
     def _clip(self, dv):
-        dv_max = self.config.dv_max
+        dv_max = self.impulse_bound()
         norm = float(np.linalg.norm(dv))
         return dv if dv_max is None or norm <= dv_max else dv * (dv_max / norm)
 
-    def problem(self, k: int, t0: float, servicer_rv, target_rv, midcourse: bool = False):
+    def problem(self, k: int, t0: float, servicer_rv, target_rv, midcourse: bool = False, dv_max='next'):
         """The horizon problem of impulse k (< N) with the burn starting at t0 [s] from these states
-        (``midcourse``: a re-solve of (31) inside the last horizon, reference impulse zero)."""
+        (``midcourse``: a re-solve of (31) inside the last horizon, reference impulse zero); its impulse
+        bound ``dv_max`` [m/s] is by default the next impulse's (``impulse_bound``)."""
         cfg = self.config
-        common = dict(n_nodes=cfg.n_nodes, dv_max=cfg.dv_max, dv_bound=cfg.dv_bound, sum_mode=cfg.sum_mode)
+        dv_max = self.impulse_bound() if dv_max == 'next' else dv_max
+        common = dict(n_nodes=cfg.n_nodes, dv_max=dv_max, dv_bound=cfg.dv_bound, sum_mode=cfg.sum_mode)
         dv_ref = np.zeros(3) if midcourse else self.reference_dv[k - 1]
         if self.kind_of(k) == KIND_TRACKING:
             horizon = self.planned_burn_start(k + 1) - t0
@@ -318,7 +371,8 @@ class GuidancePlan:
         them but each at its planned time on the reference (t_k - burn/2; a mid-course one at its fraction
         of the reference's last horizon) from the reference's own states there (servicer X_d, target
         two-body), without ROS or a plant: a list of (k, kind, problem, GA settings, GA stream). For
-        benchmarks and studies of the solver; the plan itself is not advanced."""
+        benchmarks and studies of the solver; the plan itself is not advanced. Each impulse bound counts
+        the reference impulses before it as spent."""
         out = []
         for k, kind, fraction in self.steps:
             if kind == KIND_MATCH:
@@ -326,8 +380,9 @@ class GuidancePlan:
             t0 = self.planned_burn_start(k)
             if kind == KIND_MIDCOURSE:
                 t0 += fraction * (self.t_final - t0)
+            spent = float(np.linalg.norm(self.reference_dv[:k if kind == KIND_MIDCOURSE else k - 1], axis=1).sum())
             problem = self.problem(k, t0, self.reference.state(t0), self.reference.target_state(t0),
-                                   midcourse=kind == KIND_MIDCOURSE)
+                                   midcourse=kind == KIND_MIDCOURSE, dv_max=self.config.impulse_bound(spent))
             out.append((k, kind, problem) + self.solver_settings(k, kind, len(out)))
         return out
 

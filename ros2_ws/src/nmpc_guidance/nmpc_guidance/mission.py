@@ -13,7 +13,8 @@ Modes, in order:
   the first mode.
 - ``holding`` (``hold_period`` > 0): after the velocity-matching impulse, a hold correction
   (``gnc_core.guidance.hold``) at the end of that burn and then every ``hold_period``, each aiming at
-  the target (plus ``hold_offset_rtn``) one period later.
+  the target (plus ``hold_offset_rtn``) one period later. Each is bounded as the plan's impulses are
+  (``core.GuidanceConfig.impulse_bound``, counting every burn commanded before it).
 
 Times are integer ns at this interface (the sim clock's); decisions come back as
 ``core.Decision`` with absolute burn starts [s]. A decision of kind ``design`` commands nothing
@@ -71,6 +72,7 @@ class MissionGuidance:
         self.rendezvous_ns: int | None = None       # when the rendezvous phase began
         self.hold_next_ns: int | None = None
         self.hold_count = 0
+        self.hold_delta_v = 0.0                     # sum of |dv| of the hold burns commanded [m/s]
         self.failure = ''
         self.mode = WAITING
         if reference is not None:
@@ -170,19 +172,29 @@ class MissionGuidance:
         index = self.next_index
         t_s = t_ns / NS_PER_S
         self._schedule_next_hold(t_ns)
+        spent = self.commanded_delta_v()
         try:
             correction = hold.hold_correction(cfg.model, servicer_rv, target_rv, self.settings.hold_period,
-                                              self.settings.hold_offset_rtn, cfg.dv_max)
+                                              self.settings.hold_offset_rtn, cfg.impulse_bound(spent))
         except (ValueError, np.linalg.LinAlgError, FloatingPointError) as exc:
             return _no_command(index, KIND_HOLD, t_s, f'hold correction {index}: failed ({exc}); no burn',
                                fallback=True, wall=time.perf_counter() - start)
         distance = float(np.linalg.norm(np.asarray(servicer_rv[:3]) - np.asarray(target_rv[:3])))
         outside = (f'hold correction {index}: the servicer is {distance:.1f} m from the target, outside the hold '
                    f'radius of {self.settings.hold_radius:g} m' if distance > self.settings.hold_radius else '')
+        note = cfg.bound_note(correction.delta_v, spent)
+        if note:
+            outside = f'{outside}; {note}' if outside else f'hold correction {index}: {note}'
+        self.hold_delta_v += float(np.linalg.norm(correction.delta_v))
         return core.Decision(index=index, kind=KIND_HOLD, burn_start=t_s, burn_duration=cfg.burn_duration,
                              delta_v=correction.delta_v, cost=math.nan, predicted_miss=correction.predicted_miss,
                              solve_wall_time=time.perf_counter() - start, generations=0,
                              t_final=self.plan.t_final + self.epoch_ns / NS_PER_S, message=outside, feedback_time=t_s)
+
+    def commanded_delta_v(self) -> float:
+        """Sum of |dv| [m/s] of every burn commanded so far (the plan's and the holds'): what the
+        propellant bound of the next one counts as spent (core.GuidanceConfig.impulse_bound)."""
+        return (0.0 if self.plan is None else self.plan.commanded_delta_v()) + self.hold_delta_v
 
     def _schedule_next_hold(self, t_ns: int) -> None:
         self.hold_count += 1

@@ -22,6 +22,15 @@ candidate (the reference not reachable in the horizon) or a failed solve falls b
 way. Bad parameters (weights not symmetric positive definite, bad GA settings, ...) are refused at
 start-up naming the parameter (exit code 2).
 
+Planning within the spacecraft: ``propulsion.thrust_n``, ``.mass_kg``, ``.isp_s``, ``.propellant_kg``
+are guidance's onboard model of the servicer's propulsion (``gnc_core.propulsion``, declared by
+``gnc_sim.propulsion_params`` as the orbit plant declares its truth; the scenarios share one YAML
+anchor). Every impulse commanded is at most the smaller of ``u_max_mps2`` x ``burn_duration_s`` and
+what that model flies in one burn (thrust / initial mass x burn, and the rocket equation over the
+propellant left after the burns guidance commanded): ``core.GuidanceConfig.impulse_bound``. An
+impulse held to it says so in the status message. ``check`` warns when the model differs from the
+orbit plant's servicer (``onboard_models``).
+
 Parameters (all read-only; units in each description): see ``guidance_config``.
 """
 
@@ -41,6 +50,7 @@ from gnc_core.orbit.constants import CONSTANT_SETS, constants_by_name
 from gnc_sim import authority, health, live_params, lockstep
 from gnc_sim.live_params import LiveParameters
 from gnc_sim.lockstep import ParameterError
+from gnc_sim.propulsion_params import declare_propulsion
 
 from nmpc_guidance import core, mission
 
@@ -107,7 +117,11 @@ def guidance_config(node: Node) -> tuple[core.GuidanceConfig, dict]:
     model = ProcessModel(model_name, constants, burn, cowell_step)
     u_max = number('u_max_mps2', declare(
         node, 'u_max_mps2', 40.0, 'Bound |u| <= u_max of (29)/(31) on the burn acceleration [m/s^2]; an impulse '
-        'is at most u_max * burn_duration_s'), strictly_above=0.0)
+        'is at most u_max * burn_duration_s and what the propulsion.* model can fly'), strictly_above=0.0)
+    propulsion = declare_propulsion(
+        node, 'propulsion.', "the servicer, guidance's onboard model (it plans no impulse above what this can fly "
+        'in one burn: thrust / mass x burn_duration_s, and the rocket equation over the propellant left after the '
+        'burns it commanded)')
     dv_bound = number('correction_bound_mps', declare(
         node, 'correction_bound_mps', 100.0, 'GA box on each ECI component of the correction to the reference '
         'impulse [m/s]'), strictly_above=0.0)
@@ -177,7 +191,7 @@ def guidance_config(node: Node) -> tuple[core.GuidanceConfig, dict]:
         final_weights=nmpc.Weights(weights['final.Q'], weights['final.R'], weights['final.H']),
         u_max=u_max, dv_bound=dv_bound, final_horizon_factors=factors, n_nodes=n_nodes, sum_mode=sum_mode,
         polish=polish, seed=seed, final_impulse=final_impulse, decision_lead=lead,
-        midcourse_fractions=tuple((i + 1) / (midcourse + 1) for i in range(midcourse)))
+        midcourse_fractions=tuple((i + 1) / (midcourse + 1) for i in range(midcourse)), propulsion=propulsion)
     reference = dict(
         source=lockstep.string('reference.source', declare(
             node, 'reference.source', 'paper_example', "'paper_example' (design at start-up from the example's start "
@@ -297,6 +311,13 @@ def declare_parameters(node) -> tuple:
     return node_parameters(node)
 
 
+def onboard_models(parameters: tuple) -> dict:
+    """The onboard models this node flies by (from ``declare_parameters``'s result), for ``check``'s
+    comparison with the plant's truth (gnc_sim.orchestrator.scenario): ``{'propulsion/<servicer>': Propulsion}``."""
+    config, _reference, _settings, _timeout, names = parameters
+    return {} if config.propulsion is None else {f'propulsion/{names["servicer"]}': config.propulsion}
+
+
 class NmpcGuidanceNode(Node):
     """Algorithm 1 on the sim clock, inside the mission: parks decision ticks until their states arrive,
     decides (``nmpc_guidance.mission.MissionGuidance``), commands."""
@@ -393,7 +414,8 @@ class NmpcGuidanceNode(Node):
         c = self.config
         hold = (f'hold every {settings.hold_period:g} s at {list(settings.hold_offset_rtn)} m RTN'
                 if settings.hold_period > 0 else 'no hold')
-        return (f'process model {c.model.name}, constants {c.model.constants.name}, GA Z/D '
+        return (f'onboard propulsion {c.propulsion.describe()}; first impulse bound {c.impulse_bound():.6g} m/s; '
+                f'process model {c.model.name}, constants {c.model.constants.name}, GA Z/D '
                 f'{c.horizon_ga.population}/{c.horizon_ga.generations} and {c.final_ga.population}/'
                 f'{c.final_ga.generations}, polish {c.polish}; {hold}')
 
