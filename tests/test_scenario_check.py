@@ -163,6 +163,29 @@ def test_the_mission_attitude_loop_and_a_replay_schedule_are_checked_before_the_
         load_scenario('mission', overrides=["guidance.parameter_schedul=['5.0 polish true']"])
 
 
+def test_an_onboard_model_unlike_the_plants_truth_is_a_warning_not_an_error(capsys):
+    """Guidance's propulsion.* (its onboard model of the servicer) against the orbit plant's servicer.*:
+    the shipped scenarios give both one YAML anchor, so they agree. A different one is a legitimate
+    study (a guidance that believes a stronger spacecraft than it flies), so check passes it, naming
+    the nodes and each field that differs; the run lists the same in results.json (the graph test)."""
+    for name in ('mission', 'mission-igrf', 'rendezvous', 'rendezvous-best'):
+        assert load_scenario(name).warnings == (), name
+    spec = load_scenario('rendezvous', overrides=['guidance.propulsion.thrust_n=2e4'])
+    assert spec.warnings == ("guidance's onboard model propulsion/servicer differs from orbit_plant's: thrust_n "
+                             '20000.0 against 10000.0 (a deliberate study? else give both one YAML anchor)',)
+    spec = load_scenario('mission', overrides=['orbit_plant.servicer.propellant_kg=100.0',
+                                               'orbit_plant.servicer.isp_s=220.0'])
+    assert len(spec.warnings) == 1 and 'isp_s 300.0 against 220.0, propellant_kg 220.0 against 100.0' in spec.warnings[0]
+    assert cli_main(['check', 'rendezvous', '--set', 'guidance.propulsion.mass_kg=400.0']) == 0
+    captured = capsys.readouterr()
+    assert 'is valid' in captured.out
+    assert "warning: guidance's onboard model propulsion/servicer differs from orbit_plant's: mass_kg 400.0 " \
+           'against 354.0' in captured.err
+    with pytest.raises(ScenarioError, match=r'guidance.ros__parameters.propulsion.propellant_kg: must be below '
+                                            r'propulsion.mass_kg = 200.0 kg'):
+        load_scenario('rendezvous', overrides=['guidance.propulsion.mass_kg=200.0'])
+
+
 @pytest.mark.parametrize('path', SCENARIOS, ids=[p.stem for p in SCENARIOS])
 def test_every_shipped_scenario_passes_check_with_every_node_checked(path, capsys):
     spec = load_scenario(path)

@@ -91,6 +91,8 @@ def _list() -> int:
 
 def _check(args) -> int:
     spec = load_scenario(args.scenario, in_process=args.in_process, overrides=args.set)
+    for warning in spec.warnings:
+        print(f'warning: {warning}', file=sys.stderr)
     print(f"scenario '{spec.name}' ({spec.path}) is valid: nodes "
           f"{', '.join(n.name for n in spec.nodes)}; mode {spec.clock.mode}; "
           f'{spec.clock.ticks} ticks of {spec.clock.step_s} s')

@@ -563,7 +563,7 @@ class _Run:
                                  'rows': s.rows, 'durability': recorder.durability[t]}
                              for t, s in recorder.sinks.items()}
             facts.bags = recorder.bag_summaries()
-            facts.warnings = recorder.warnings()
+            facts.warnings = list(self.spec.warnings) + recorder.warnings()
             facts.health = dict(recorder.health)
             missing = [n.name for n in self.spec.nodes if n.name not in recorder.health
                        and _reports_health(n)]

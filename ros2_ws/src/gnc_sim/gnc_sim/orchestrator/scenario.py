@@ -196,6 +196,7 @@ class Scenario:
     document: dict[str, Any] = field(repr=False)
     bag: str = 'all'
     recorder_declared: frozenset[str] | None = None
+    warnings: tuple[str, ...] = ()       # what check and the run report but do not refuse (model_warnings)
 
     def node(self, name: str) -> NodeSpec:
         return next(n for n in self.nodes if n.name == name)
@@ -408,8 +409,9 @@ def validate(document: Any, name: str, path: Path, seed: int | None = None,
     if scenario_seed is not None and scenario_seed < 0:
         raise ScenarioError(f'{RESERVED_KEY}.seed: must be >= 0, got {scenario_seed}')
     effective_seed = seed if seed is not None else scenario_seed
-    nodes, recorder_declared = _check_node_parameters(document, nodes, sections, effective_seed,
-                                                      set_by or {})
+    nodes, recorder_declared, configs = _check_node_parameters(document, nodes, sections, effective_seed,
+                                                               set_by or {})
+    warnings = model_warnings(nodes, configs)
     clock = _clock_spec(nodes, sections)
     record = _record_entries(head.get('record', []))
     bag = _bag_mode(head.get('bag', 'all'))
@@ -424,7 +426,7 @@ def validate(document: Any, name: str, path: Path, seed: int | None = None,
                     figures=figures, seed=effective_seed, clock=clock, summary=summary,
                     recorder_params=sections.get(RECORDER_NAME, {}), startup_timeout_s=startup,
                     stall_timeout_s=stall, document=as_run, bag=bag,
-                    recorder_declared=recorder_declared)
+                    recorder_declared=recorder_declared, warnings=warnings)
 
 
 def _type_name(value: Any) -> str:
@@ -626,6 +628,56 @@ def parameters_function(package: str, executable: str, where: str = 'node'):
     return getattr(module, 'declare_parameters', None)
 
 
+def node_function(package: str, executable: str, function: str, where: str = 'node'):
+    """The module-level ``function`` of the module behind a console script, or None."""
+    try:
+        module = _node_module(package, executable, where)
+    except _NotPython:
+        return None
+    return getattr(module, function, None)
+
+
+def model_warnings(nodes: tuple[NodeSpec, ...], configs: dict[str, Any]) -> tuple[str, ...]:
+    """Where a node's onboard model disagrees with the truth another node simulates.
+
+    A node module may define ``truth_models(config)`` (a plant: what it simulates) and/or
+    ``onboard_models(config)`` (flight software: what it believes), each from its own
+    ``declare_parameters`` result, as {key: value} (e.g. ``'propulsion/servicer'``: a Propulsion).
+    Every onboard value whose key some node simulates is compared with that truth. A difference is
+    a warning, not an error: a deliberately wrong onboard model is a legitimate study (how guidance
+    copes with a spacecraft weaker than it believes, or plans conservatively), so ``check`` passes
+    it, says what differs, and the run lists it in results.json's warnings."""
+    truths: dict[str, tuple[str, Any]] = {}
+    beliefs: list[tuple[str, str, Any]] = []
+    for node in nodes:
+        if node.name not in configs:
+            continue
+        where = f'{RESERVED_KEY}.nodes.{node.name}'
+        truth = node_function(node.package, node.executable, 'truth_models', where)
+        onboard = node_function(node.package, node.executable, 'onboard_models', where)
+        if truth is not None:
+            for key, value in truth(configs[node.name]).items():
+                truths.setdefault(key, (node.name, value))
+        if onboard is not None:
+            beliefs += [(node.name, key, value) for key, value in onboard(configs[node.name]).items()]
+    warnings = []
+    for name, key, value in beliefs:
+        if key in truths and truths[key][1] != value:
+            owner, truth = truths[key]
+            warnings.append(f"{name}'s onboard model {key} differs from {owner}'s: {_difference(value, truth)} "
+                            '(a deliberate study? else give both one YAML anchor)')
+    return tuple(warnings)
+
+
+def _difference(onboard: Any, truth: Any) -> str:
+    import dataclasses
+    if dataclasses.is_dataclass(onboard) and type(onboard) is type(truth):
+        parts = [f'{f.name} {getattr(onboard, f.name)!r} against {getattr(truth, f.name)!r}'
+                 for f in dataclasses.fields(onboard) if getattr(onboard, f.name) != getattr(truth, f.name)]
+        return ', '.join(parts)
+    return f'{onboard!r} against {truth!r}'
+
+
 class _NotPython(ScenarioError):
     """The executable is not a console script of a Python distribution."""
 
@@ -651,16 +703,17 @@ def _node_module(package: str, executable: str, where: str):
 
 def _check_node_parameters(document: dict, nodes: tuple[NodeSpec, ...], sections: dict[str, dict],
                            seed: int | None, set_by: dict[tuple[str, str], str]
-                           ) -> tuple[tuple[NodeSpec, ...], frozenset[str] | None]:
+                           ) -> tuple[tuple[NodeSpec, ...], frozenset[str] | None, dict[str, Any]]:
     """Run each node's own parameter declaration and validation offline, as it runs at start-up
     (gnc_sim.offline_params), and refuse the names it does not declare; -> the nodes with their
-    declared names, and the recorder's."""
+    declared names, the recorder's, and node name -> what its declare_parameters returned."""
     from dataclasses import replace
     from gnc_sim.lockstep import participant_parameters
     checked = []
+    configs: dict[str, Any] = {}
     for node in nodes:
         function = parameters_function(node.package, node.executable, f'{RESERVED_KEY}.nodes.{node.name}')
-        declared = _declared_by(function, node.name, node.executable, node.params, seed)
+        declared = _declared_by(function, node.name, node.executable, node.params, seed, configs)
         _refuse_unknown(node.name, node.executable, _own_section(document, node.name), declared, set_by)
         checked.append(replace(node, declared=declared))
     clock_section = next((sections.get(n.name, {}) for n in nodes
@@ -681,7 +734,7 @@ def _check_node_parameters(document: dict, nodes: tuple[NodeSpec, ...], sections
                 hint = f"; did you mean '{guess}'?" if guess else ''
                 raise ScenarioError(f"{WILDCARD_SECTION}.ros__parameters.{name}: unknown parameter "
                                     f"'{name}': no node of the scenario declares it{hint}")
-    return tuple(checked), recorder
+    return tuple(checked), recorder, configs
 
 
 def _own_section(document: dict, name: str) -> dict:
@@ -691,9 +744,10 @@ def _own_section(document: dict, name: str) -> dict:
 
 
 def _declared_by(function, name: str, executable: str, params: dict,
-                 seed: int | None) -> frozenset[str] | None:
+                 seed: int | None, results: dict[str, Any] | None = None) -> frozenset[str] | None:
     """Names ``function`` (a module's declare_parameters) declares for ``params``; ScenarioError
-    for what it refuses, keyed as ``<node>.ros__parameters.<parameter>``."""
+    for what it refuses, keyed as ``<node>.ros__parameters.<parameter>``; ``results[name]``: what
+    the function returned."""
     from gnc_sim.offline_params import RCLPY_PARAMETERS, OfflineParameters
     if function is None:
         return None
@@ -702,7 +756,7 @@ def _declared_by(function, name: str, executable: str, params: dict,
         given['seed'] = seed
     offline = OfflineParameters(given, name=name)
     try:
-        function(offline)
+        result = function(offline)
     except ValueError as exc:
         parameter = getattr(exc, 'parameter', None)
         if parameter is None:
@@ -711,6 +765,8 @@ def _declared_by(function, name: str, executable: str, params: dict,
         prefix = f"parameter '{parameter}': "
         problem = problem[len(prefix):] if problem.startswith(prefix) else problem
         raise ScenarioError(f'{name}.ros__parameters.{parameter}: {problem}') from None
+    if results is not None:
+        results[name] = result
     return frozenset(offline.declared) | RCLPY_PARAMETERS
 
 
