@@ -299,18 +299,14 @@ class GuidancePlan:
 
     def _append(self, decision: Decision) -> None:
         """Record a decision (its message says if its impulse is held to the bound)."""
-        note = self.config.bound_note(decision.delta_v, self.commanded_delta_v())
+        note = self.config.bound_note(decision.delta_v, self.total_delta_v())
         if note:
             decision.message = f'{decision.message}; {note}' if decision.message else f'impulse {decision.index}: {note}'
         self.decisions.append(decision)
 
-    def commanded_delta_v(self) -> float:
-        """Sum of |dv| [m/s] of the impulses decided so far (what the next one's propellant bound counts)."""
-        return float(sum(np.linalg.norm(d.delta_v) for d in self.decisions if d.delta_v is not None))
-
     def impulse_bound(self) -> float | None:
         """The largest |dv| [m/s] of the next impulse (GuidanceConfig.impulse_bound after the ones decided)."""
-        return self.config.impulse_bound(self.commanded_delta_v())
+        return self.config.impulse_bound(self.total_delta_v())
 
     def _burn_start(self, t) -> float:
         """Burn start [s] of the next decision taken at time t: its planned burn start if that is still
@@ -430,6 +426,7 @@ class GuidancePlan:
         return float(self.impulse_times[-1])
 
     def total_delta_v(self) -> float:
+        """Sum of |dv| [m/s] of the impulses decided so far (what the next one's propellant bound counts)."""
         return float(sum(np.linalg.norm(d.delta_v) for d in self.decisions))
 
 

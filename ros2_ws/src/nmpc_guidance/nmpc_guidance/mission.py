@@ -194,7 +194,7 @@ class MissionGuidance:
     def commanded_delta_v(self) -> float:
         """Sum of |dv| [m/s] of every burn commanded so far (the plan's and the holds'): what the
         propellant bound of the next one counts as spent (core.GuidanceConfig.impulse_bound)."""
-        return (0.0 if self.plan is None else self.plan.commanded_delta_v()) + self.hold_delta_v
+        return (0.0 if self.plan is None else self.plan.total_delta_v()) + self.hold_delta_v
 
     def _schedule_next_hold(self, t_ns: int) -> None:
         self.hold_count += 1
