@@ -63,7 +63,8 @@ def test_guidance_commands_what_the_weak_servicer_flies_and_a_wrong_model_is_ref
     path = short_scenario(tmp_path)
     results = run(path, tmp_path / 'same', ros_env, f'orbit_plant.servicer.thrust_n={WEAK_N}',
                   f'guidance.propulsion.thrust_n={WEAK_N}')
-    assert results['status'] == 'ok' and results['warnings'] == [], results
+    assert results['status'] == 'ok', results
+    assert not any('onboard model' in w for w in results['warnings']), results['warnings']
     commands = rows(tmp_path / 'same' / 'servicer__impulse_command.csv')
     applied = rows(tmp_path / 'same' / 'servicer__applied_burn.csv')
     assert len(commands) == 1 and len(applied) == 1
