@@ -148,3 +148,22 @@ def test_bad_principal_moments_and_propagation_inputs_are_rejected():
         rb.propagate(derivative, [np.nan, 0, 0, 0, 0, 0, 1], 0.0, 0.1, 1)
     with pytest.raises(ValueError, match='step'):
         rb.propagate(derivative, np.concatenate([OMEGA0_AB, Q0_AB]), 0.0, 0.0, 1)
+
+
+def test_buffered_rk4_step_is_rk4_step_bit_for_bit():
+    """Rk4Buffers (the batch detumbling loop's step) does rk4_step's operations in its order, into
+    preallocated arrays: the same bits, for a nonlinear, time-dependent right-hand side, and the
+    state it starts from is left untouched."""
+    rng = np.random.default_rng(11)
+    a = rng.normal(0, 1, (8, 8))
+    buffers = rb.Rk4Buffers((8, 50))
+    out = np.empty((8, 50))
+    for _ in range(50):
+        y = rng.normal(0, 1, (8, 50))
+        before = y.copy()
+        t, h = rng.uniform(0, 1e4), rng.uniform(1e-3, 5.0)
+        expected = rb.rk4_step(lambda time, state: np.sin(a @ state + time) * state, t, y, h)
+        got = buffers.step(lambda time, state, into: np.multiply(np.sin(a @ state + time), state, into), t, y, h, out)
+        assert got is out
+        assert np.array_equal(got, expected)
+        assert np.array_equal(y, before)

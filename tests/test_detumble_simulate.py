@@ -8,6 +8,7 @@ development loop.
 
 from __future__ import annotations
 
+import math
 import os
 
 import numpy as np
@@ -95,6 +96,88 @@ def test_kernel_equals_the_composition_of_the_validated_modules(law, saturation)
     expected = derivative(t, state)
     scale = np.max(np.abs(expected), axis=0)
     assert np.all(np.abs(fused - expected) <= 1e-12 * scale + 1e-300)
+
+
+def componentwise_derivative(loop, geometry, t, y, held=None):
+    """The kernel's equations one component at a time, as the kernel was written before issue 11's
+    speed work (each operation a fresh (N,) array): the oracle that the buffered, stacked kernel
+    does the same floating-point operations in the same order."""
+    c_orbit, s_orbit = math.cos(loop.orbit_rate * t), math.sin(loop.orbit_rate * t)
+    c_earth, s_earth = math.cos(loop.earth_rate * t), math.sin(loop.earth_rate * t)
+    a0, beta0 = geometry['arg_lat0'], geometry['beta_m'] - geometry['raan']
+    sin_i, cos_i = np.sin(geometry['inclination']), np.cos(geometry['inclination'])
+    sin_g, cos_g = math.sin(field.PAPER_DIPOLE.tilt), math.cos(field.PAPER_DIPOLE.tilt)
+    ci_cg, si_sg, si_cg, ci_sg = cos_i * cos_g, sin_i * sin_g, sin_i * cos_g, cos_i * sin_g
+    cu, su = np.cos(a0) * c_orbit - np.sin(a0) * s_orbit, np.sin(a0) * c_orbit + np.cos(a0) * s_orbit
+    cb = np.cos(beta0) * c_earth - np.sin(beta0) * s_earth
+    sb = np.sin(beta0) * c_earth + np.cos(beta0) * s_earth
+    c_term, s_term, b0, we, rate = si_cg - ci_sg * cb, -sin_g * sb, loop.b0, loop.earth_rate, loop.orbit_rate
+    bo = (b0 * (cu * c_term + su * s_term), -b0 * (ci_cg + si_sg * cb), 2.0 * b0 * (su * c_term - cu * s_term))
+    c_dot, s_dot, cos_xi_dot = ci_sg * sb * we, -sin_g * cb * we, -si_sg * sb * we
+    do = (b0 * (rate * (cu * s_term - su * c_term) + cu * c_dot + su * s_dot), -b0 * cos_xi_dot,
+          2.0 * b0 * (rate * (cu * c_term + su * s_term) + su * c_dot - cu * s_dot))
+    w1, w2, w3 = y[0], y[1], y[2]
+    q1, q2, q3, q4 = y[3], y[4], y[5], y[6]
+
+    def rotate(v):
+        scale = q4 * q4 - q1 * q1 - q2 * q2 - q3 * q3
+        dot, tq4 = 2.0 * (q1 * v[0] + q2 * v[1] + q3 * v[2]), 2.0 * q4
+        return (scale * v[0] + dot * q1 - tq4 * (q2 * v[2] - q3 * v[1]),
+                scale * v[1] + dot * q2 - tq4 * (q3 * v[0] - q1 * v[2]),
+                scale * v[2] + dot * q3 - tq4 * (q1 * v[1] - q2 * v[0]))
+
+    r1, r2, r3 = (w1 + rate * 2.0 * (q1 * q2 + q3 * q4), w2 + rate * (q4 * q4 - q1 * q1 + q2 * q2 - q3 * q3),
+                  w3 + rate * 2.0 * (q2 * q3 - q1 * q4))
+    b1, b2, b3 = rotate(bo)
+    norm2 = b1 * b1 + b2 * b2 + b3 * b3
+    if held is not None:
+        m = held
+    elif loop.law == 'rate':
+        k = -loop.gain / norm2
+        m = (k * (b2 * w3 - b3 * w2), k * (b3 * w1 - b1 * w3), k * (b1 * w2 - b2 * w1))
+    else:
+        d1, d2, d3 = rotate(do)
+        d1, d2, d3 = d1 - (r2 * b3 - r3 * b2), d2 - (r3 * b1 - r1 * b3), d3 - (r1 * b2 - r2 * b1)
+        if loop.law == 'bdot':
+            m = (-loop.bdot_gain * d1, -loop.bdot_gain * d2, -loop.bdot_gain * d3)
+        else:
+            radial, k = (b1 * d1 + b2 * d2 + b3 * d3) / norm2, -loop.gain / norm2
+            m = (k * (d1 - b1 * radial), k * (d2 - b2 * radial), k * (d3 - b3 * radial))
+    if held is None and loop.saturation == 'clip':
+        m = tuple(np.minimum(np.maximum(c, -loop.max_dipole), loop.max_dipole) for c in m)
+    elif held is None:
+        peak = np.maximum(np.maximum(np.abs(m[0]), np.abs(m[1])), np.abs(m[2]))
+        factor = np.minimum(1.0, loop.max_dipole / np.maximum(peak, 1e-300))
+        m = (m[0] * factor, m[1] * factor, m[2] * factor)
+    (m1, m2, m3), (j1, j2, j3) = m, (loop.j1, loop.j2, loop.j3)
+    return np.array([((m2 * b3 - m3 * b2) + (j2 - j3) * w2 * w3) / j1, ((m3 * b1 - m1 * b3) + (j3 - j1) * w3 * w1) / j2,
+                     ((m1 * b2 - m2 * b1) + (j1 - j2) * w1 * w2) / j3, 0.5 * (q4 * r1 - (r2 * q3 - r3 * q2)),
+                     0.5 * (q4 * r2 - (r3 * q1 - r1 * q3)), 0.5 * (q4 * r3 - (r1 * q2 - r2 * q1)),
+                     -0.5 * (r1 * q1 + r2 * q2 + r3 * q3), np.abs(m1) + np.abs(m2) + np.abs(m3)])
+
+
+@pytest.mark.parametrize('law', sim.LAWS)
+@pytest.mark.parametrize('saturation', laws.SATURATION_MODES)
+def test_buffered_kernel_is_the_componentwise_formulas_bit_for_bit(law, saturation):
+    # The speed-up (issue 11) reorders no operation: the same bits as the component formulas, at
+    # several times (field cache hits and misses), for continuous control and a held dipole.
+    n = 60
+    geometry, state = random_batch(n, seed=43)
+    loop = ClosedLoop(moments=paper_cases.MOMENTS, orbit_rate=ORBIT_RATE,
+                      radius_field=field.equatorial_field(paper_cases.RADIUS, field.PAPER_DIPOLE),
+                      inclination=geometry['inclination'], beta0=geometry['beta_m'] - geometry['raan'],
+                      arg_lat0=geometry['arg_lat0'], tilt=field.PAPER_DIPOLE.tilt,
+                      earth_rate=field.PAPER_DIPOLE.earth_rate, law=law, gain=np.full(n, 1.35e-3),
+                      bdot_gain=np.full(n, 2.5e6), max_dipole=paper_cases.MAX_DIPOLE, saturation=saturation)
+    y, out = state.T.copy(), np.empty((8, n))
+    held = tuple(np.random.default_rng(5).normal(0, 2, (3, n)))
+    for t in (0.0, 86400.0, 12.5, 86400.0, 0.0, 3.0e5):
+        peak = np.zeros(n)
+        got = loop.derivative(t, y, None, peak, out)
+        expected = componentwise_derivative(loop, geometry, t, y)
+        assert np.array_equal(got, expected), t
+        assert np.array_equal(peak, expected[7])
+        assert np.array_equal(loop.derivative(t, y, held), componentwise_derivative(loop, geometry, t, y, held))
 
 
 def test_continuous_closed_loop_matches_dop853_of_the_module_composition():

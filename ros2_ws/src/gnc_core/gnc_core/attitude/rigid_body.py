@@ -89,6 +89,40 @@ def rk4_step(derivative: StateDerivative, t: float, state: np.ndarray, step: flo
     return state + (step / 6.0) * (k1 + 2.0 * k2 + 2.0 * k3 + k4)
 
 
+class Rk4Buffers:
+    """:func:`rk4_step` into preallocated arrays of one shape: the same operations in the same
+    order (the same bits; a test checks it), without a fresh array per operation, for loops of
+    many steps on a small batch where numpy's per-array cost dominates.
+
+    ``derivative(t, y, out)`` must write dy/dt into ``out`` (and not keep ``y``).
+    """
+
+    def __init__(self, shape) -> None:
+        self.k1, self.k2, self.k3, self.k4 = (np.empty(shape) for _ in range(4))
+        self.stage, self.scratch = np.empty(shape), np.empty(shape)
+
+    def step(self, derivative, t: float, state: np.ndarray, step: float, out: np.ndarray) -> np.ndarray:
+        """One step of size ``step`` (s) from ``state`` at ``t`` into ``out`` (not ``state``)."""
+        k1, k2, k3, k4, stage, scratch = self.k1, self.k2, self.k3, self.k4, self.stage, self.scratch
+        derivative(t, state, k1)
+        np.multiply(k1, 0.5 * step, scratch)
+        np.add(state, scratch, stage)                      # state + 0.5 h k1
+        derivative(t + 0.5 * step, stage, k2)
+        np.multiply(k2, 0.5 * step, scratch)
+        np.add(state, scratch, stage)                      # state + 0.5 h k2
+        derivative(t + 0.5 * step, stage, k3)
+        np.multiply(k3, step, scratch)
+        np.add(state, scratch, stage)                      # state + h k3
+        derivative(t + step, stage, k4)
+        np.multiply(k2, 2.0, stage)
+        np.add(k1, stage, stage)                           # k1 + 2 k2
+        np.multiply(k3, 2.0, scratch)
+        np.add(stage, scratch, stage)                                       # + 2 k3
+        np.add(stage, k4, stage)                                            # + k4
+        np.multiply(stage, step / 6.0, stage)
+        return np.add(state, stage, out)
+
+
 def normalize_state(state: np.ndarray) -> np.ndarray:
     """The state with its quaternion part rescaled to unit length (removes the integrator's norm drift)."""
     out = np.array(state, dtype=float)

@@ -275,12 +275,13 @@ class _Setup:
         )
 
     # --- closed loop (state layout (8, N): w, Q, E rows; see kernel.py) ----------------------
-    def next_step(self, t, y, horizon):
-        """Step (s) for the next integration step, not beyond ``horizon``."""
+    def next_step(self, t, rate, horizon):
+        """Step (s) for the next integration step, not beyond ``horizon``; ``rate`` (N,) is |w| of
+        the state (max sqrt = sqrt max: the same bits as the rate of the fastest member)."""
         if self.step_angle is None:
             h = self.step
         else:
-            fastest = float(np.sqrt(np.max(y[0] ** 2 + y[1] ** 2 + y[2] ** 2)))
+            fastest = float(np.maximum.reduce(rate))
             h = min(self.max_step, self.step_angle / max(fastest, 1e-30))
         return min(h, horizon - t)
 
@@ -288,18 +289,21 @@ class _Setup:
         n = self.state.shape[0]
         y = np.zeros((8, n))
         y[:7] = self.state.T
-        rate0 = np.sqrt(y[0] ** 2 + y[1] ** 2 + y[2] ** 2)
-        tracker = _Crossings(rate0, [0.05 * rate0, np.full(n, self.rest_rate)])
+        spare = np.empty_like(y)               # the next state: two buffers, swapped every step
+        tracker = _Crossings(y, lambda rate0: [0.05 * rate0, np.full(n, self.rest_rate)])
         peak = np.zeros(n)
         history = _History(self.record_interval)
         loop = self.loop
+        rk4 = rb.Rk4Buffers(y.shape)
+        squares = np.empty((4, n))
+        norm = np.empty(n)
         t, steps = 0.0, 0
         history.maybe_record(t, y, loop, force=True)
         while t < self.duration * (1 - 1e-12):
             if self.control_period is None:
                 # continuous control: land exactly on the history's sample times
                 horizon = min(self.duration, history.next_time if history.active else math.inf)
-                segments = [(t, t + self.next_step(t, y, horizon), None)]
+                segments = [(t, t + self.next_step(t, tracker.rate, horizon), None)]
             else:
                 held = loop.command(t, y)[0] if self.discrete is None else self.discrete.command(t, y, loop)
                 total = np.abs(held[0]) + np.abs(held[1]) + np.abs(held[2])
@@ -309,25 +313,30 @@ class _Setup:
                 segments = [(a, b, held if on else off) for a, b, on in
                             sampled.duty_split(t, horizon, t + self.control_period, self.duty_off)]
             for t_start, t_end, held in segments:
-                def rhs(time, state, held=held):
-                    return loop.derivative(time, state, held, peak)
+                def rhs(time, state, out, held=held):
+                    return loop.derivative(time, state, held, peak, out)
 
                 substeps = 1 if held is None else max(
-                    1, math.ceil((t_end - t_start) / self.next_step(t_start, y, t_end) - 1e-9))
+                    1, math.ceil((t_end - t_start) / self.next_step(t_start, tracker.rate, t_end) - 1e-9))
                 h = (t_end - t_start) / substeps
                 for index in range(substeps):
                     t0 = t_start + index * h
-                    y_new = rb.rk4_step(rhs, t0, y, h)
+                    y_new = rk4.step(rhs, t0, y, h, spare)
                     # RK4 shrinks |Q| by ~(|w| h / 2)^6 / 144 per step; rescale so T_BO stays orthogonal.
-                    y_new[3:7] /= np.sqrt(y_new[3] ** 2 + y_new[4] ** 2 + y_new[5] ** 2 + y_new[6] ** 2)
+                    np.multiply(y_new[3:7], y_new[3:7], squares)
+                    np.add(squares[0], squares[1], norm)
+                    np.add(norm, squares[2], norm)
+                    np.add(norm, squares[3], norm)
+                    np.sqrt(norm, norm)
+                    np.divide(y_new[3:7], norm, y_new[3:7])
                     tracker.update(t0, y, t0 + h, y_new)
-                    y = y_new
+                    y, spare = y_new, y
                 steps += substeps
             t = t_end
             history.maybe_record(t, y, loop)
             if self.progress is not None:
-                self.progress(t, self.duration, int(np.count_nonzero(np.isfinite(tracker.times[1]))))
-            if self.stop_when_at_rest and np.all(np.isfinite(tracker.times[1])):
+                self.progress(t, self.duration, tracker.reached[1])
+            if self.stop_when_at_rest and tracker.reached[1] == n:
                 break
         history.maybe_record(t, y, loop, force=True)
         t95, tF = tracker.times
@@ -373,22 +382,44 @@ def _gain_xi(choice, geometry, model):
 
 
 class _Crossings:
-    """First times |w| falls to each threshold (linear interpolation within the step) and E there."""
+    """First times |w| falls to each threshold (linear interpolation within the step) and E there.
 
-    def __init__(self, rate0, thresholds):
-        self.thresholds = thresholds
-        self.times = [np.where(rate0 <= level, 0.0, np.nan) for level in thresholds]
-        self.energies = [np.where(rate0 <= level, 0.0, np.nan) for level in thresholds]
+    Keeps |w| of the current state (``rate``: the next step's start, and what sets its length),
+    and per threshold the level still to be crossed (-inf once crossed: one comparison per step
+    finds the new crossings) and how many members have crossed it (``reached``)."""
+
+    def __init__(self, y, thresholds_of):
+        self.squares, self.rate = np.empty((3, y.shape[1])), np.empty(y.shape[1])
+        self._rates(y, self.rate)
+        rate0 = self.rate
+        self.thresholds = thresholds_of(rate0.copy())
+        self.times = [np.where(rate0 <= level, 0.0, np.nan) for level in self.thresholds]
+        self.energies = [np.where(rate0 <= level, 0.0, np.nan) for level in self.thresholds]
+        self.pending = [np.where(np.isnan(times), level, -np.inf) for times, level in zip(self.times, self.thresholds)]
+        self.reached = [int(np.count_nonzero(np.isfinite(times))) for times in self.times]
+        self.next_rate = np.empty_like(self.rate)
+        self.new = np.empty(y.shape[1], dtype=bool)
+
+    def _rates(self, y, out):
+        """|w| = sqrt(w1^2 + w2^2 + w3^2) (rad/s) of the state y (8, N) into out."""
+        np.multiply(y[0:3], y[0:3], self.squares)
+        np.add(self.squares[0], self.squares[1], out)
+        np.add(out, self.squares[2], out)
+        return np.sqrt(out, out)
 
     def update(self, t0, y0, t1, y1):
-        r0 = np.sqrt(y0[0] ** 2 + y0[1] ** 2 + y0[2] ** 2)
-        r1 = np.sqrt(y1[0] ** 2 + y1[1] ** 2 + y1[2] ** 2)
+        """The step from (t0, y0) to (t1, y1); y0 must be the state whose rate is ``rate``."""
+        r0, r1 = self.rate, self._rates(y1, self.next_rate)
         for index, level in enumerate(self.thresholds):
-            new = np.isnan(self.times[index]) & (r1 <= level)
-            if np.any(new):
+            new = np.less_equal(r1, self.pending[index], self.new)
+            if new.any():
+                new = new.copy()
                 fraction = np.clip((r0[new] - level[new]) / np.maximum(r0[new] - r1[new], 1e-300), 0.0, 1.0)
                 self.times[index][new] = t0 + fraction * (t1 - t0)
                 self.energies[index][new] = y0[7, new] + fraction * (y1[7, new] - y0[7, new])
+                self.pending[index][new] = np.where(np.isnan(self.times[index][new]), level[new], -np.inf)
+                self.reached[index] = int(np.count_nonzero(np.isfinite(self.times[index])))
+        self.rate, self.next_rate = r1, r0
 
 
 class _History:
