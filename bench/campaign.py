@@ -8,7 +8,9 @@
    - ``gnc_sim.campaign.run_campaign`` on a LocalCluster of 1 worker, then of 2 workers
      (cluster start-up included in the wall time).
    Prints runs per minute of each, the per-run overhead of the engine (1 worker minus the loop,
-   per run) and the scaling efficiency (2-worker throughput / twice the 1-worker one).
+   per run: a difference of two noisy walls), the engine's own time around the runs (1 worker:
+   wall - start-up - the runs' orchestrator processes, per run and as a share of a run) and the
+   scaling efficiency (2-worker throughput / twice the 1-worker one).
 2. The detumbling Monte Carlo, ``--mc-cases`` x ``--mc-orbits`` orbits at one gain, in chunks of
    half the cases: ``montecarlo.run`` in this process vs ``gnc_sim.campaign.detumble.run`` on 2
    workers (the same numbers, checked), wall time and speed-up.
@@ -44,9 +46,10 @@ def serial_loop(runs: int, end_s: float, root: Path) -> float:
     return time.perf_counter() - start
 
 
-def on_dask(runs: int, end_s: float, workers: int, root: Path) -> tuple[float, float]:
-    """Wall time of the same runs as a campaign on a LocalCluster of ``workers``, and the part of
-    it the cluster took to start."""
+def on_dask(runs: int, end_s: float, workers: int, root: Path) -> tuple[float, float, float]:
+    """Wall time of the same runs as a campaign on a LocalCluster of ``workers``, the part of it
+    the cluster took to start, and the sum of the runs' orchestrator process wall times (the
+    records' ``process_wall_time_s``: the rest is what the engine spent around the runs)."""
     from gnc_sim.campaign import run_campaign
     start = time.perf_counter()
     document = run_campaign('demo', seeds=list(range(1, runs + 1)), sets=[f'sim_clock.end_s={end_s}'],
@@ -54,26 +57,34 @@ def on_dask(runs: int, end_s: float, workers: int, root: Path) -> tuple[float, f
     wall = time.perf_counter() - start
     if document['counts']['ok'] != runs:
         raise RuntimeError(f"campaign on {workers} workers: {document['failed']}")
-    return wall, document['cluster_startup_s']
+    return wall, document['cluster_startup_s'], sum(r['process_wall_time_s'] for r in document['runs'])
 
 
 def graph_runs(runs: int, end_s: float) -> dict:
     print(f'load average before: {load()}', flush=True)
     with tempfile.TemporaryDirectory(prefix='bench-campaign-') as folder:
         root = Path(folder)
-        walls = {'serial': (serial_loop(runs, end_s, root), 0.0), 'dask-1': on_dask(runs, end_s, 1, root),
+        walls = {'serial': (serial_loop(runs, end_s, root), 0.0, None), 'dask-1': on_dask(runs, end_s, 1, root),
                  'dask-2': on_dask(runs, end_s, 2, root)}
     # throughput of the runs themselves: the cluster's start-up (paid once per campaign) apart
-    rates = {k: runs / (w - s) * 60.0 for k, (w, s) in walls.items()}
-    for name, (wall, startup) in walls.items():
+    rates = {k: runs / (w - s) * 60.0 for k, (w, s, _) in walls.items()}
+    for name, (wall, startup, _) in walls.items():
         print(f'  {name:7s}: {runs} runs of demo (end_s {end_s:g}) in {wall:6.1f} s wall, of which cluster '
               f'start-up {startup:4.1f} s; {rates[name]:5.1f} runs/min without it', flush=True)
     overhead = ((walls['dask-1'][0] - walls['dask-1'][1]) - walls['serial'][0]) / runs
+    # what the engine spent on 1 worker around the orchestrator processes (tasks, files, scheduling,
+    # validation, reports, shutdown), per run: not moved by the load on the runs themselves
+    wall, startup, processes = walls['dask-1']
+    engine_time = (wall - startup - processes) / runs
+    run_s = processes / runs
     efficiency = rates['dask-2'] / (2.0 * rates['dask-1'])
     print(f'  engine overhead per run (1 worker vs loop, start-up apart): {overhead:+.2f} s; 2 workers vs 1: '
           f"{rates['dask-2'] / rates['dask-1']:.2f}x (scaling efficiency {100 * efficiency:.0f} %), "
           f"vs the loop {rates['dask-2'] / rates['serial']:.2f}x; load average after: {load()}", flush=True)
-    return {'walls': walls, 'rates': rates, 'overhead_s': overhead, 'efficiency': efficiency}
+    print(f'  engine time around the runs on 1 worker (wall - start-up - the orchestrator processes): '
+          f'{engine_time:.3f} s per run = {100 * engine_time / run_s:.1f} % of a run ({run_s:.2f} s)', flush=True)
+    return {'walls': walls, 'rates': rates, 'overhead_s': overhead, 'engine_time_s': engine_time,
+            'efficiency': efficiency}
 
 
 def montecarlo(cases: int, orbits: float) -> dict:

@@ -111,13 +111,6 @@ class ClosedLoop:
             self.rate_rows = np.repeat(np.array([[rate * 2.0], [rate], [rate * 2.0]]), n, axis=1)
         return work
 
-    @staticmethod
-    def _remember(cache: dict, t: float, value):
-        cache[t] = value
-        if len(cache) > FIELD_CACHE:
-            del cache[next(iter(cache))]
-        return value
-
     # --- field (orbit frame, extended (5, N) arrays; read-only) -------------------------------
     def _field_terms(self, t):
         """(cu, su, cb, sb) as a (4, N) array, c_term = sin xi cos eta, s_term = sin xi sin eta."""
@@ -134,51 +127,59 @@ class ClosedLoop:
         s_term = -self.sin_g * angles[3]                              # sin xi sin eta
         return angles, c_term, s_term
 
-    def _orbit_field(self, t) -> np.ndarray:
-        cached = self._fields.get(t)
+    def _cached(self, cache: dict, t, method: str, dipole) -> np.ndarray:
+        """The orbit-frame vector ``method`` ('field' or 'field_rate') at t, extended (5, N): from
+        ``orbit_field`` if set, else Eq. (5) by ``dipole(t)``; kept for the last FIELD_CACHE times."""
+        cached = cache.get(t)
         if cached is not None:
             return cached
         if self.orbit_field is not None:
-            b = np.asarray(self.orbit_field.field(t), dtype=float)
-            out = np.empty((5, b.shape[0]))
-            out[0:3] = b.T
+            value = np.asarray(getattr(self.orbit_field, method)(t), dtype=float)
+            out = np.empty((5, value.shape[0]))
+            out[0:3] = value.T
         else:
-            angles, c_term, s_term = self._field_terms(t)
-            b0 = self.b0
-            out = np.empty((5, angles.shape[1]))
-            with_c = angles[0:2] * c_term                             # cu c_term, su c_term
-            with_s = angles[0:2] * s_term                             # cu s_term, su s_term
-            np.add(with_c[0], with_s[1], out[0])
-            np.multiply(out[0], b0, out[0])                           # b0 (cu c + su s)
-            np.multiply(self.si_sg, angles[2], out[1])
-            np.add(out[1], self.ci_cg, out[1])
-            np.multiply(out[1], -b0, out[1])                          # -b0 (ci cg + si sg cb)
-            np.subtract(with_c[1], with_s[0], out[2])
-            np.multiply(out[2], 2.0 * b0, out[2])                     # 2 b0 (su c - cu s)
+            out = dipole(t)
         out[3:5] = out[0:2]
-        return self._remember(self._fields, t, out)
+        cache[t] = out
+        if len(cache) > FIELD_CACHE:
+            del cache[next(iter(cache))]
+        return out
+
+    def _orbit_field(self, t) -> np.ndarray:
+        return self._cached(self._fields, t, 'field', self._dipole_field)
 
     def _orbit_field_rate(self, t) -> np.ndarray:
-        cached = self._field_rates.get(t)
-        if cached is not None:
-            return cached
-        if self.orbit_field is not None:
-            rate = np.asarray(self.orbit_field.field_rate(t), dtype=float)
-            out = np.empty((5, rate.shape[0]))
-            out[0:3] = rate.T
-        else:
-            angles, c_term, s_term = self._field_terms(t)
-            cu, su, cb, sb = angles
-            we, rate, b0 = self.earth_rate, self.orbit_rate, self.b0
-            c_dot = self.ci_sg * sb * we
-            s_dot = -self.sin_g * cb * we
-            cos_xi_dot = -self.si_sg * sb * we
-            out = np.empty((5, angles.shape[1]))
-            out[0] = b0 * (rate * (cu * s_term - su * c_term) + cu * c_dot + su * s_dot)
-            out[1] = -b0 * cos_xi_dot
-            out[2] = 2.0 * b0 * (rate * (cu * c_term + su * s_term) + su * c_dot - cu * s_dot)
-        out[3:5] = out[0:2]
-        return self._remember(self._field_rates, t, out)
+        return self._cached(self._field_rates, t, 'field_rate', self._dipole_field_rate)
+
+    def _dipole_field(self, t) -> np.ndarray:
+        """b_O of Eq. (5) in rows 0-2 of a new (5, N) array (T)."""
+        angles, c_term, s_term = self._field_terms(t)
+        b0 = self.b0
+        out = np.empty((5, angles.shape[1]))
+        with_c = angles[0:2] * c_term                                 # cu c_term, su c_term
+        with_s = angles[0:2] * s_term                                 # cu s_term, su s_term
+        np.add(with_c[0], with_s[1], out[0])
+        np.multiply(out[0], b0, out[0])                               # b0 (cu c + su s)
+        np.multiply(self.si_sg, angles[2], out[1])
+        np.add(out[1], self.ci_cg, out[1])
+        np.multiply(out[1], -b0, out[1])                              # -b0 (ci cg + si sg cb)
+        np.subtract(with_c[1], with_s[0], out[2])
+        np.multiply(out[2], 2.0 * b0, out[2])                         # 2 b0 (su c - cu s)
+        return out
+
+    def _dipole_field_rate(self, t) -> np.ndarray:
+        """d b_O/dt of Eq. (5) in rows 0-2 of a new (5, N) array (T/s)."""
+        angles, c_term, s_term = self._field_terms(t)
+        cu, su, cb, sb = angles
+        we, rate, b0 = self.earth_rate, self.orbit_rate, self.b0
+        c_dot = self.ci_sg * sb * we
+        s_dot = -self.sin_g * cb * we
+        cos_xi_dot = -self.si_sg * sb * we
+        out = np.empty((5, angles.shape[1]))
+        out[0] = b0 * (rate * (cu * s_term - su * c_term) + cu * c_dot + su * s_dot)
+        out[1] = -b0 * cos_xi_dot
+        out[2] = 2.0 * b0 * (rate * (cu * c_term + su * s_term) + su * c_dot - cu * s_dot)
+        return out
 
     def field_orbit(self, t):
         """b_O components (3 arrays, T) at time t (s)."""

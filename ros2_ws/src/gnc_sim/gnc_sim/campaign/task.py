@@ -126,7 +126,9 @@ def run_one(job: dict) -> dict:
     attempt = campaign_dir / 'runs' / f'.{spec.name}.attempt-{uuid.uuid4().hex[:8]}'
     attempt.parent.mkdir(parents=True, exist_ok=True)
     command = run_command(job['scenario'], spec, job['fixed'], str(attempt), job.get('in_process', False))
+    process_start = time.monotonic()
     exit_code, output, timed_out = _execute(command, job.get('timeout_s'))
+    process_s = time.monotonic() - process_start
     attempt.mkdir(parents=True, exist_ok=True)       # the orchestrator may have refused before creating it
     (attempt / RUN_LOG).write_text(output)
     (attempt / RUN_SPEC).write_text(json.dumps({'command': command, **job_identity(job)}, indent=2) + '\n')
@@ -137,7 +139,7 @@ def run_one(job: dict) -> dict:
     results = read_results(final)
     reason = failure_reason(results, exit_code, output, timed_out, job.get('timeout_s'))
     return record(spec, results, reason, exit_code, time.monotonic() - start,
-                  interrupted_attempts=len(stale))
+                  interrupted_attempts=len(stale), process_wall_s=process_s)
 
 
 def job_identity(job: dict) -> dict:
@@ -147,7 +149,8 @@ def job_identity(job: dict) -> dict:
 
 
 def record(spec: RunSpec, results: dict | None, reason: str | None, exit_code: int | None,
-           wall_s: float | None, interrupted_attempts: int = 0, skipped: bool = False) -> dict:
+           wall_s: float | None, interrupted_attempts: int = 0, skipped: bool = False,
+           process_wall_s: float | None = None) -> dict:
     """One entry of campaign.json's ``runs``."""
     results = results or {}
     return {
@@ -158,7 +161,7 @@ def record(spec: RunSpec, results: dict | None, reason: str | None, exit_code: i
         'health_warnings': health_warnings(results),
         'exit_code': exit_code, 'figures': scalar_figures(results.get('figures')),
         'summary_figures': list((results.get('summary') or {}).keys()),
-        'wall_time_s': wall_s, 'run_wall_time_s': results.get('wall_time_s'),
+        'wall_time_s': wall_s, 'process_wall_time_s': process_wall_s, 'run_wall_time_s': results.get('wall_time_s'),
         'skipped': skipped, 'interrupted_attempts': interrupted_attempts,
         'host': socket.gethostname(), 'pid': os.getpid(),
     }
