@@ -106,19 +106,19 @@ class Rk4Buffers:
         k1, k2, k3, k4, stage, scratch = self.k1, self.k2, self.k3, self.k4, self.stage, self.scratch
         derivative(t, state, k1)
         np.multiply(k1, 0.5 * step, scratch)
-        np.add(state, scratch, stage)                      # state + 0.5 h k1
+        np.add(state, scratch, stage)                                  # state + 0.5 h k1
         derivative(t + 0.5 * step, stage, k2)
         np.multiply(k2, 0.5 * step, scratch)
-        np.add(state, scratch, stage)                      # state + 0.5 h k2
+        np.add(state, scratch, stage)                                  # state + 0.5 h k2
         derivative(t + 0.5 * step, stage, k3)
         np.multiply(k3, step, scratch)
-        np.add(state, scratch, stage)                      # state + h k3
+        np.add(state, scratch, stage)                                  # state + h k3
         derivative(t + step, stage, k4)
         np.multiply(k2, 2.0, stage)
-        np.add(k1, stage, stage)                           # k1 + 2 k2
+        np.add(k1, stage, stage)                                       # k1 + 2 k2
         np.multiply(k3, 2.0, scratch)
-        np.add(stage, scratch, stage)                                       # + 2 k3
-        np.add(stage, k4, stage)                                            # + k4
+        np.add(stage, scratch, stage)                                  # + 2 k3
+        np.add(stage, k4, stage)                                       # + k4
         np.multiply(stage, step / 6.0, stage)
         return np.add(state, stage, out)
 

@@ -15,15 +15,16 @@ composition of :mod:`gnc_core.attitude.quaternion`, ``rigid_body``, ``field`` an
 - Laws: rate feedback (14), standard B-dot, modified B-dot (15); saturation clip or scale.
 
 Speed (issue 11): every operation is one numpy call on a contiguous (3, N) (or (2, N), (4, N))
-block written into a preallocated buffer, instead of three calls on (N,) rows with a fresh
-array each: numpy's cost per call (about 1 us) dominates a batch of 1000, and a (3, N) call costs
-about what an (N,) one does. Cross products a x b are ``A[1:4] * B[2:5] - A[2:5] * B[1:4]`` on
-"extended" (5, N) copies ``(a1, a2, a3, a1, a2)``. The orbit-frame field depends on t alone and is
-kept for the last few times (RK4's two mid-point stages share a time, and a step's last stage is
-the next step's first). Each floating-point operation and its order is the one of the plain
+block written into a preallocated buffer given as a positional ``out`` (numpy parses an ``out=``
+keyword at about 0.6 us a call), instead of three calls on (N,) rows with a fresh array each:
+numpy's cost per call (about 1 us) dominates a batch of 1000, and a (3, N) call costs about what
+an (N,) one does (``np.maximum`` / ``np.minimum`` keep ``out=``: a positional one is deprecated).
+Cross products a x b are ``A[1:4] * B[2:5] - A[2:5] * B[1:4]`` on "extended" (5, N) copies
+``(a1, a2, a3, a1, a2)``. The orbit-frame field depends on t alone and is kept for the last few
+times (RK4's two mid-point stages share a time, and a step's last stage is the next step's first). Each floating-point operation and its order is the one of the plain
 component formulas (the comments give them), so the results are the same bit for bit
-(checked against the former component-wise kernel when this was written; a test checks the
-kernel against the module composition to round-off).
+(tests/test_detumble_simulate.py compares the derivative with those formulas with
+``np.array_equal``, and the kernel with the module composition to round-off).
 """
 
 from __future__ import annotations
@@ -32,7 +33,7 @@ import math
 
 import numpy as np
 
-FIELD_CACHE = 4                                                       # orbit-frame field values kept (by exact time)
+FIELD_CACHE = 4   # orbit-frame field values kept (by exact time)
 
 
 class _Work:
@@ -68,7 +69,7 @@ class _Work:
 class ClosedLoop:
     """Per-batch constants and the fused right-hand side; all arrays are (N,) unless noted."""
 
-    orbit_field = None                                                # None: Eq. (5); else b_O(t), db_O/dt(t) from orbit_field.field / .field_rate
+    orbit_field = None  # None: Eq. (5); else b_O(t), db_O/dt(t) from orbit_field.field / .field_rate
 
     def __init__(self, *, moments, orbit_rate, radius_field, inclination, beta0, arg_lat0, tilt, earth_rate,
                  law, gain, bdot_gain, max_dipole, saturation):
@@ -263,7 +264,7 @@ class ClosedLoop:
             np.subtract(d, work.u3, d)                                # db_B/dt = T_BO db_O/dt - w_r x b_B
             if self.law == 'bdot':
                 np.multiply(self.neg_bdot_gain, d, m)                 # m = -K db/dt
-            else:                                                     # modified B-dot (15): -(k/|b|^2) (db/dt - b (b.db/dt)/|b|^2)
+            else:  # modified B-dot (15): -(k/|b|^2) (db/dt - b (b.db/dt)/|b|^2)
                 np.multiply(b, d, work.t3)
                 np.add(work.t3[0], work.t3[1], work.dot)
                 np.add(work.dot, work.t3[2], work.dot)
