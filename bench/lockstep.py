@@ -9,7 +9,9 @@ the clock's own count after tick 0 (start-up excluded).
 
     python bench/lockstep.py [--repeats 5] [--ticks 3000] [--round-trips 3000] [--variants]
 
-``--variants`` also measures the graph on rclpy's SingleThreadedExecutor (GNC_EXECUTOR=single).
+``--variants`` also measures the graph on rclpy's SingleThreadedExecutor (GNC_EXECUTOR=single),
+and with the sender checks off (the clock's ``ack_senders: ['*']``, the plant's
+``command_sender: '*'``: plain subscriptions), which gives their cost in the same run.
 Prints every repetition, the medians and the ratios; ``uptime`` before and after says how loaded
 the machine was.
 """
@@ -69,23 +71,27 @@ def round_trips_per_s(env: dict[str, str], executor: str, count: int) -> float:
 
 
 def lockstep_ticks_per_s(env: dict[str, str], ticks: int, executor: str = 'events',
-                         use_sim_time: bool = True) -> float:
-    """The demo graph in lockstep for ``ticks`` ticks: the clock's ticks/s after tick 0."""
+                         use_sim_time: bool = True, checks: bool = True) -> float:
+    """The demo graph in lockstep for ``ticks`` ticks: the clock's ticks/s after tick 0.
+    ``checks=False``: every sender accepted (the clock's acks, the plant's commands)."""
     env = dict(env, GNC_EXECUTOR=executor)
     common = ['--ros-args', '-p', f'use_sim_time:={str(use_sim_time).lower()}']
+    plant_open = [] if checks else ['-p', "command_sender:='*'"]
+    clock_open = [] if checks else ['-p', "ack_senders:=['*']"]
     end_s = f'{(ticks - 1) * STEP_S:.2f}'
     with tempfile.TemporaryDirectory(prefix='gnc-bench-') as tmp:
         logs = [open(Path(tmp) / f'{n}.log', 'w+') for n in ('plant', 'controller')]
         procs = [subprocess.Popen([_executable(exe)] + common + extra, env=env, stdout=log,
                                   stderr=subprocess.STDOUT)
                  for exe, extra, log in (
-                     ('demo_plant', ['-p', 'disturbance_torque_std_nm:=1.0e-7'], logs[0]),
+                     ('demo_plant', ['-p', 'disturbance_torque_std_nm:=1.0e-7', *plant_open],
+                      logs[0]),
                      ('demo_controller', [], logs[1]))]
         try:
             clock = subprocess.run(
                 [_executable('sim_clock')] + common + [
                     '-p', f'step_s:={STEP_S}', '-p', f'end_s:={end_s}',
-                    '-p', 'participants:=[plant,controller]'],
+                    '-p', 'participants:=[plant,controller]', *clock_open],
                 env=env, capture_output=True, text=True, timeout=PROCESS_TIMEOUT_S)
         finally:
             _stop(procs)
@@ -118,6 +124,8 @@ def run(repeats: int = 5, ticks: int = 3000, round_trips: int = 3000,
     if variants:
         plan.append(('lockstep ticks/s, SingleThreadedExecutor', lambda e: lockstep_ticks_per_s(
             e, ticks, 'single')))
+        plan.append(('lockstep ticks/s, Events, sender checks off', lambda e: lockstep_ticks_per_s(
+            e, ticks, 'events', checks=False)))
     samples: dict[str, list[float]] = {name: [] for name, _ in plan}
     print(f'load before: {uptime()}', file=out, flush=True)
     with acquire_domain() as lease:

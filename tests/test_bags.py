@@ -120,8 +120,10 @@ def check_bag_against_csvs(run_dir: Path, reader) -> None:
     """Every message of the reproducible bag: decoded it is its CSV row, its log time is its
     stamp; the counts of metadata.yaml / the summary are the messages in the file."""
     topics, messages = reader(run_dir / 'bag')
-    assert set(topics) == {'/clock', '/parameter_changes', *DATA}   # no live change: empty
+    assert set(topics) == {'/clock', '/parameter_changes', '/diagnostics', *DATA}   # no live change: empty
     assert topics['/parameter_changes'][:2] == ('rcl_interfaces/msg/ParameterEvent', 0)
+    # a clean run's health: each node's final counts (clock, plant, controller), nothing while it ticks
+    assert topics['/diagnostics'][:2] == ('diagnostic_msgs/msg/DiagnosticArray', 3)
     for topic, type_name in DATA.items():
         rows = read_csv(run_dir / (topic.lstrip('/').replace('/', '__') + '.csv'))
         mine = [m for m in messages if m[0] == topic]
@@ -162,7 +164,7 @@ def test_metadata_yaml_has_what_ros2_bag_info_reads(runs):
     assert info['starting_time']['nanoseconds_since_epoch'] == 0
     assert info['duration']['nanoseconds'] == 5_000_000_000
     counts = {t['topic_metadata']['name']: t['message_count'] for t in info['topics_with_message_count']}
-    assert info['message_count'] == sum(counts.values()) == info['files'][0]['message_count'] == 3 * TICKS
+    assert info['message_count'] == sum(counts.values()) == info['files'][0]['message_count'] == 3 * TICKS + 3
     for topic in info['topics_with_message_count']:
         meta = topic['topic_metadata']
         assert meta['serialization_format'] == 'cdr'

@@ -254,3 +254,21 @@ def test_fast_mode_needs_no_acks_and_finishes_after_the_last_tick():
         times.append(clock.publish(0.0))
     assert len(times) == 11 and clock.finished
     assert clock.acknowledge('plant', 0) == core.IGNORED
+
+
+def test_ack_senders_name_the_node_that_speaks_for_a_participant():
+    """Each participant's acks are taken from the node of its name, unless ack_senders names
+    another ('participant=node', '*' for any sender), or '*' alone opens them all."""
+    plain = make()
+    assert plain.ack_sender('plant') == 'plant' and plain.ack_sender('controller') == 'controller'
+    renamed = make(ack_senders=['plant=demo_plant', 'controller=*'])
+    assert renamed.ack_sender('plant') == 'demo_plant' and renamed.ack_sender('controller') == '*'
+    opened = make(ack_senders=['*'])
+    assert opened.ack_sender('plant') == opened.ack_sender('controller') == '*'
+    for bad, why in ((['plant'], "is not 'participant=node'"), (['plant='], "is not 'participant=node'"),
+                     (['robot=x'], "names 'robot', which is not among the participants"),
+                     (['plant=a', 'plant=b'], "names participant 'plant' twice"),
+                     ('plant=a', "must be a list")):
+        with pytest.raises(ConfigError, match="parameter 'ack_senders'") as error:
+            make(ack_senders=bad)
+        assert why in str(error.value)

@@ -30,6 +30,7 @@ from gnc_sim.orchestrator.supervise import Outcome
 
 REPO = Path(__file__).resolve().parent.parent
 INTRUDER = Path(__file__).resolve().parent / 'support' / 'intruder.py'
+ACK_INTRUDER = Path(__file__).resolve().parent / 'support' / 'ack_intruder.py'
 
 
 # --- no ROS ---------------------------------------------------------------------------------------
@@ -119,12 +120,13 @@ def _command(scenario, out: Path, overrides, *extra) -> list[str]:
             '--no-progress', *args, *extra]
 
 
-def _run_with_intruder(scenario, out: Path, overrides, env, timeout=300) -> tuple[subprocess.CompletedProcess, str]:
-    """The run started paused; the intruder joins its domain and resumes the clock once its
-    publishers are matched; it is stopped when the run ends."""
+def _run_with_intruder(scenario, out: Path, overrides, env, timeout=300,
+                       intruder=(str(INTRUDER),)) -> tuple[subprocess.CompletedProcess, str]:
+    """The run started paused; the intruder (a script and its arguments) joins its domain and
+    resumes the clock once its publishers are matched; it is stopped when the run ends."""
     run = subprocess.Popen(_command(scenario, out, overrides, '--paused'), env=env, stdout=subprocess.PIPE,
                            stderr=subprocess.PIPE, text=True)
-    intruder = None
+    script, intruder = intruder, None
     try:
         domain = None
         deadline = time.monotonic() + 120
@@ -140,7 +142,7 @@ def _run_with_intruder(scenario, out: Path, overrides, env, timeout=300) -> tupl
                 break
         assert domain is not None, ''.join(lines)
         intruder_env = dict(env, ROS_DOMAIN_ID=domain, ROS_AUTOMATIC_DISCOVERY_RANGE='LOCALHOST')
-        intruder = subprocess.Popen([sys.executable, str(INTRUDER)], env=intruder_env, stdout=subprocess.PIPE,
+        intruder = subprocess.Popen([sys.executable, *script], env=intruder_env, stdout=subprocess.PIPE,
                                     stderr=subprocess.STDOUT, text=True)
         stdout, stderr = run.communicate(timeout=timeout)
         proc = subprocess.CompletedProcess(run.args, run.returncode, stdout, ''.join(lines) + stderr)
@@ -209,14 +211,16 @@ def _bag_messages(folder: Path, topic: str) -> list[tuple[int, bytes]]:
 @pytest.mark.ros
 @pytest.mark.timeout(900)
 def test_diagnostics_are_deterministic_and_the_same_in_process(runs):
-    """/diagnostics in the reproducible bag: the same messages (final counts of each node, nothing
-    while a clean run ticks) for the run as processes and in-process; results.json's health alike."""
+    """/diagnostics in the reproducible bag: the same messages (final counts of each node, the
+    clock's too, nothing while a clean run ticks) for the run as processes and in-process;
+    results.json's health alike."""
     clean_dir, in_process = runs['detumble'][0], runs['in-process']
     diagnostics = _diagnostics(clean_dir)
-    assert len(diagnostics) == 2 and diagnostics == _diagnostics(in_process)
+    assert len(diagnostics) == 3 and diagnostics == _diagnostics(in_process)
     assert {d[0] for d in diagnostics} == {int(_results(clean_dir)['sim_time_s'] * 1e9)}
     assert [d[1:4] for d in diagnostics] == [('attitude_plant', 0, 'ok'),
-                                             ('detumble_ctrl', 0, 'ok (commands 151, saturated 151)')]
+                                             ('detumble_ctrl', 0, 'ok (commands 151, saturated 151)'),
+                                             ('sim_clock', 0, 'ok')]
     assert _results(in_process)['health'] == _results(clean_dir)['health']
     assert _results(in_process)['status'] == 'ok'
     spec = CASES['detumble']
@@ -285,3 +289,118 @@ def test_a_command_in_a_wrong_frame_is_rejected_and_counted(tmp_path, ros_domain
     assert entry['counts']['wrong_sender'] == 0
     log = (tmp_path / 'open' / 'logs' / 'attitude_plant.log').read_text()
     assert "header.frame_id 'not_a_frame!!', expected 'body'" in log
+
+
+# --- the clock's acknowledgements and the demo graph (real processes) --------------------------------
+
+# The demo graph, 101 ticks, the controller slowed (0.05 s before each ack): an intruder's ack for
+# the controller always comes before the controller's own, the moment it would advance the clock.
+DEMO = ['sim_clock.end_s=10.0', 'controller.fault_slowdown_s=0.05']
+DEMO_CSVS = ('demo__attitude_state.csv', 'demo__dipole_command.csv')
+
+
+def _sent(said: str, what: str) -> int:
+    """'sent 91 acks, 91 parked' -> 91 for 'acks'."""
+    words = said.split('sent ')[1].replace(',', '').split()
+    return int(words[words.index(what) - 1])
+
+
+@pytest.fixture(scope='module')
+def demo_runs(tmp_path_factory, ros_domain_factory):
+    """The demo graph clean, with an intruder acknowledging (and sending parked notes) as the
+    controller up to t = 9 s (the clock has handled all of it before its last tick), and with the
+    command intruder on /demo/dipole_command."""
+    base = tmp_path_factory.mktemp('demo-health')
+    out = {}
+    with ros_domain_factory() as lease:
+        clean = subprocess.run(_command('demo', base / 'clean', DEMO), env=lease.env(),
+                               capture_output=True, text=True, timeout=300)
+    assert clean.returncode == 0, clean.stderr[-3000:]
+    out['clean'] = (base / 'clean', clean, '')
+    for case, intruder in (('acks', (str(ACK_INTRUDER), 'controller', '9.0')), ('commands', (str(INTRUDER),))):
+        with ros_domain_factory() as lease:
+            proc, said = _run_with_intruder('demo', base / case, DEMO, lease.env(), intruder=intruder)
+        assert proc.returncode == 0, (proc.stderr[-3000:], said)
+        out[case] = (base / case, proc, said)
+    return out
+
+
+@pytest.mark.ros
+@pytest.mark.timeout(600)
+def test_a_clean_demo_run_reports_every_nodes_health_the_clocks_too(demo_runs):
+    folder, proc, _ = demo_runs['clean']
+    results = _results(folder)
+    assert results['status'] == 'ok' and 'warning:' not in proc.stderr
+    assert set(results['health']) == {'sim_clock', 'plant', 'controller'}
+    assert results['health']['sim_clock']['counts'] == {'wrong_sender': 0}
+    assert results['health']['plant']['counts'] == {'wrong_frame': 0, 'wrong_sender': 0}
+    assert results['health']['controller']['counts']['commands'] == results['ticks'] == 101
+    assert all(entry['level'] == 'ok' for entry in results['health'].values())
+    assert 'command_sender = ' in (folder / 'logs' / 'plant.log').read_text()
+
+
+@pytest.mark.ros
+@pytest.mark.timeout(600)
+def test_acks_in_the_name_of_a_slow_participant_are_rejected_counted_and_change_nothing(demo_runs):
+    """Every ack and parked note the intruder sent as 'controller' is refused by the clock, counted
+    (wrong_sender from 'intruder as controller') and logged; the run is ok_with_warnings and its
+    recordings are the clean run's byte for byte."""
+    clean_dir = demo_runs['clean'][0]
+    folder, proc, said = demo_runs['acks']
+    acks, parked = _sent(said, 'acks'), _sent(said, 'parked')
+    assert acks >= 91 and parked == acks, said      # ticks 0 .. 9 s, and any repeats
+    results = _results(folder)
+    entry = results['health']['sim_clock']
+    assert results['status'] == 'ok_with_warnings' and results['exit_code'] == 0
+    assert entry['warnings'] == {'wrong_sender': acks + parked}
+    assert entry['senders'] == {'wrong_sender': {'intruder as controller': acks + parked}}
+    assert f'warning: sim_clock: wrong_sender {acks + parked} (from intruder as controller' in proc.stderr
+    log = (folder / 'logs' / 'sim_clock.log').read_text()
+    assert "acknowledgement on /clock/ack of tick t=0.000000000 s as participant 'controller' from " \
+        "'intruder' rejected" in log
+    assert "parked note on /clock/parked of tick t=0.000000000 s as participant 'controller'" in log
+    for name in DEMO_CSVS:
+        assert (folder / name).read_bytes() == (clean_dir / name).read_bytes(), name
+    assert _bag_messages(folder, '/demo/attitude_state') == _bag_messages(clean_dir, '/demo/attitude_state')
+    assert results['ticks'] == _results(clean_dir)['ticks'] == 101
+
+
+@pytest.mark.ros
+@pytest.mark.timeout(600)
+def test_an_intruder_on_the_demo_plants_commands_is_rejected_counted_and_changes_nothing(demo_runs):
+    clean_dir = demo_runs['clean'][0]
+    folder, proc, said = demo_runs['commands']
+    sent = _sent(said, 'dipole')
+    assert sent > 10, said
+    results = _results(folder)
+    entry = results['health']['plant']
+    assert results['status'] == 'ok_with_warnings'
+    assert entry['warnings'] == {'wrong_sender': sent}
+    assert entry['senders'] == {'wrong_sender': {'intruder': sent}}
+    assert f'warning: plant: wrong_sender {sent} (from intruder {sent})' in proc.stderr
+    assert "from 'intruder' rejected: only 'controller' commands this plant" in \
+        (folder / 'logs' / 'plant.log').read_text()
+    # (the command CSV also holds the intruder's commands: a recorder records every message)
+    name = 'demo__attitude_state.csv'
+    assert (folder / name).read_bytes() == (clean_dir / name).read_bytes()
+    assert _bag_messages(folder, '/demo/attitude_state') == _bag_messages(clean_dir, '/demo/attitude_state')
+
+
+@pytest.mark.ros
+@pytest.mark.timeout(600)
+def test_acks_in_the_name_of_a_stalled_participant_do_not_advance_the_clock(tmp_path, ros_domain):
+    """The controller stops acknowledging at t = 3 s; an intruder goes on acknowledging as the
+    controller (and saying it is parked on an input of each tick, which would excuse it). The clock
+    takes none of it: the run fails at t = 3 s naming the controller, as without the intruder
+    (taken, those acks would have carried the run to its end, ok)."""
+    overrides = ['sim_clock.end_s=10.0', 'sim_clock.ack_timeout_s=2.0', 'controller.fault_stall_at_s=3.0']
+    proc, said = _run_with_intruder('demo', tmp_path / 'stalled', overrides, ros_domain.env(),
+                                    intruder=(str(ACK_INTRUDER), 'controller'))
+    assert proc.returncode != 0, (proc.stderr[-3000:], said)
+    assert _sent(said, 'acks') > 30, said
+    results = _results(tmp_path / 'stalled')
+    assert results['status'] == 'failed' and results['failure']['culprit'] == 'controller', results['failure']
+    assert "participant 'controller' did not acknowledge tick t=3.000000000 s" in results['failure']['reason']
+    assert results['sim_time_s'] == 3.0
+    log = (tmp_path / 'stalled' / 'logs' / 'sim_clock.log').read_text()
+    assert "as participant 'controller' from 'intruder' rejected" in log

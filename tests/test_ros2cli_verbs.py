@@ -82,7 +82,7 @@ def graph(ros_domain_factory, tmp_path_factory):
     (('topic', 'info', '/clock'),
      'Type: rosgraph_msgs/msg/Clock\nPublisher count: 1\nSubscription count: 1\n'),
     (('topic', 'info', '/clock/ack'),
-     'Type: gnc_msgs/msg/TickAck\nPublisher count: 1\nSubscription count: 1\n'),
+     'Type: gnc_msgs/msg/TickAck\nPublisher count: 1\nSubscription count: 2\n'),   # the clock's two readers (gnc_sim.authority)
 ], ids=['node-list', 'topic-info-clock', 'topic-info-ack'])
 def test_three_calls_against_a_live_graph_give_the_same_full_answer(graph, argv, expected):
     # Each call is a new participant that discovers the graph from scratch; it must wait until

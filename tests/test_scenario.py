@@ -67,6 +67,18 @@ def test_node_params_get_use_sim_time_and_the_seed(tmp_path):
     assert 'seed' not in load_scenario(write(tmp_path, VALID)).node_params('plant')
 
 
+def test_a_renamed_participant_gets_its_node_named_as_its_ack_sender(tmp_path):
+    """The clock takes a participant's acks only from the node of its name; a node acknowledging
+    under another name (participant_name) is written into the clock's ack_senders."""
+    def rename(d):
+        d['plant']['ros__parameters']['participant_name'] = 'body'
+        d['sim_clock']['ros__parameters']['participants'] = ['body', 'controller', 'recorder']
+    spec = load_scenario(write(tmp_path, mutated(rename)))
+    assert spec.clock.ack_senders == ('body=plant',)
+    assert spec.node_params('sim_clock')['ack_senders'] == ['body=plant']
+    assert 'ack_senders' not in load_scenario(write(tmp_path, VALID)).node_params('sim_clock')
+
+
 def test_the_wildcard_section_applies_to_every_node_that_declares_the_name(tmp_path):
     spec = load_scenario(write(tmp_path, mutated(
         lambda d: d.update({'/**': {'ros__parameters': {'fault_slowdown_s': 0.001}}}))))

@@ -8,12 +8,12 @@ that asks for message info at all. So :class:`AuthorizedSubscription` keeps, nex
 subscription (which wakes the node), a second reader of the same topic that only it takes from,
 with ``rcl_take_serialized_message`` through ctypes (the same librcl rclpy uses), which fills in
 the full message info. Each message is then delivered once, from that reader, with its sender's
-verdict; the ordinary subscription's copy is only the wake-up (and the count that the second
-reader must have caught up with: both readers are in the same participant and receive the same
-samples).
+verdict; the ordinary subscription is raw (its serialized copy, never deserialized, is only the
+wake-up and the count that the second reader must have caught up with: both readers are in the
+same participant and receive the same samples), so a message is deserialized once.
 
-A verdict is cached per gid, so the graph is looked up once per new publisher, not per message;
-an unknown gid refreshes it (a publisher whose node name has not reached this node's graph yet is
+The sender's node name is cached per gid, so the graph is looked up once per new publisher, not
+per message; an unknown gid refreshes it (a publisher whose node name has not reached this node's graph yet is
 waited for, up to ``LOOKUP_TIMEOUT_S`` of wall time, which changes no number of the run).
 
 The commander is a declared parameter of the receiving node (``command_sender``,
@@ -21,7 +21,9 @@ The commander is a declared parameter of the receiving node (``command_sender``,
 (``detumble_ctrl``, ``guidance``, ``mission_manager``); ``'*'`` takes any sender (commands by hand
 with ``ros2 topic pub``, whose node has a generated name) and costs nothing (a plain
 subscription). A name may carry its namespace (``/ns/name``) or not (then any namespace matches).
-docs/trust.md.
+Where the expected sender varies per message, ``allowed`` is a function of the message: the sim
+clock takes an acknowledgement (``/clock/ack``) or a parked note (``/clock/parked``) only from the
+node of the participant it names (``gnc_sim.clock.node``). docs/trust.md.
 """
 
 from __future__ import annotations
@@ -123,18 +125,29 @@ class _GidReader:
                                                     ctypes.byref(self._allocator)) != RCL_RET_OK:
             raise RuntimeError(f'cannot allocate the take buffer of {topic}')
         self._info = _MessageInfo()
+        # the take's arguments, made once (the handle lives until ``destroy``: this object holds
+        # it, and nothing else destroys it)
+        self._pointer = self.handle.pointer
+        self._args = (ctypes.byref(self._buffer), ctypes.byref(self._info), None)
+        self._gid_address = ctypes.addressof(self._info.publisher_gid.data)
 
     def take(self) -> tuple[bytes, bytes] | None:
-        with self.handle:
-            ret = self._take(self.handle.pointer, ctypes.byref(self._buffer),
-                             ctypes.byref(self._info), None)
-        if ret != RCL_RET_OK:
+        if self._pointer is None or self._take(self._pointer, *self._args) != RCL_RET_OK:
             return None
-        data = ctypes.string_at(self._buffer.buffer, self._buffer.buffer_length)
-        return data, bytes(self._info.publisher_gid.data)
+        return (ctypes.string_at(self._buffer.buffer, self._buffer.buffer_length),
+                ctypes.string_at(self._gid_address, 16))
 
     def destroy(self) -> None:
+        self._pointer = None
         self.handle.destroy_when_not_in_use()
+
+
+def matches(sender: str, allowed: str) -> bool:
+    """Is node ``sender`` (``name`` or ``/ns/name``) the one ``allowed`` names? A name without a
+    namespace matches it in any namespace."""
+    if allowed.startswith('/'):
+        return (sender if sender.startswith('/') else '/' + sender) == allowed
+    return sender.rsplit('/', 1)[-1] == allowed
 
 
 _READERS: list = []     # (node, _GidReader) of this process, destroyed by ``release``
@@ -155,16 +168,28 @@ def release(node=None) -> None:
 class AuthorizedSubscription:
     """A subscription of ``topic`` whose callback gets ``(msg, accepted, sender)``: accepted is
     True for a message of the commander ``allowed`` (always with ``'*'``), sender the publisher's
-    node name (``'unattributed'`` if the graph never named it; then not accepted)."""
+    node name (``'unattributed'`` if the graph never named it; then not accepted).
 
-    def __init__(self, node, msg_type, topic: str, qos, allowed: str,
+    ``allowed`` is a node name, ``'*'``, or, where the expected sender varies per message, a
+    function ``allowed(msg) -> name or '*'`` (the sim clock's acknowledgements: each names the
+    participant it is from, and only that participant's node may send it).
+
+    Per message: the ordinary subscription is raw (the executor hands over the serialized
+    bytes, nothing is deserialized for the wake-up); the second reader's take gives the same
+    bytes and the gid; the message is deserialized once, from those. The gid's node name is
+    cached (the graph is looked up once per publisher); the match against the expected name is
+    a string comparison per message.
+    """
+
+    def __init__(self, node, msg_type, topic: str, qos, allowed: 'str | Callable[[Any], str]',
                  callback: Callable[[Any, bool, str], None]) -> None:
         self.node = node
         self.topic = topic
         self.allowed = allowed
         self.msg_type = msg_type
         self.callback = callback
-        self._verdicts: dict[bytes, tuple[bool, str]] = {}
+        self._expected = allowed if callable(allowed) else None
+        self._names: dict[bytes, str] = {}     # publisher gid -> its node name (from the graph)
         self.lookups = 0
         self.woken = 0         # messages the ordinary subscription delivered
         self.taken = 0         # messages taken from the gid reader
@@ -172,18 +197,21 @@ class AuthorizedSubscription:
             self._reader = None
             node.create_subscription(msg_type, topic, lambda msg: callback(msg, True, ''), qos)
             return
+        from rclpy.serialization import deserialize_message
+        self._deserialize = deserialize_message
         self._reader = _GidReader(node, msg_type, topic, qos)
         _READERS.append((node, self._reader))
-        node.create_subscription(msg_type, topic, self._on_wake, qos)
+        node.create_subscription(msg_type, topic, self._on_wake, qos, raw=True)
 
     def describe(self) -> str:
+        if callable(self.allowed):
+            return f'{self.topic} <- the node each message names'
         return f'{self.topic} <- {"any sender" if self.allowed == ANY_SENDER else self.allowed}'
 
-    def _on_wake(self, msg) -> None:
-        from rclpy.serialization import deserialize_message
+    def _on_wake(self, data: bytes) -> None:
         self.woken += 1
         deadline = None
-        while True:
+        while True:      # everything the reader has (it may have a sample the wake-up never saw)
             taken = self._reader.take()
             if taken is None:
                 if self.taken >= self.woken:
@@ -191,30 +219,30 @@ class AuthorizedSubscription:
                 deadline = deadline or time.monotonic() + CATCH_UP_TIMEOUT_S
                 if time.monotonic() > deadline:
                     self.taken = self.woken      # give up on this one: never guess its sender
-                    self.callback(msg, False, UNATTRIBUTED)
+                    self.callback(self._deserialize(data, self.msg_type), False, UNATTRIBUTED)
                     return
                 time.sleep(0.0001)
                 continue
             self.taken += 1
-            data, gid = taken
-            accepted, sender = self.verdict(gid)
-            self.callback(deserialize_message(data, self.msg_type), accepted, sender)
+            data_taken, gid = taken
+            msg = self._deserialize(data_taken, self.msg_type)
+            accepted, sender = self.verdict(gid, msg)
+            self.callback(msg, accepted, sender)
 
-    def verdict(self, gid: bytes) -> tuple[bool, str]:
-        cached = self._verdicts.get(gid)
-        if cached is not None:
-            return cached
-        name = self._lookup(gid)
-        if name is None:     # not cached: the graph may know it next time
-            return False, f'{UNATTRIBUTED} (gid {gid_text(gid)})'
-        verdict = (self._matches(name), name)
-        self._verdicts[gid] = verdict
-        return verdict
+    def expected(self, msg=None) -> str:
+        """The node name (or ``'*'``) that may send ``msg``."""
+        return self._expected(msg) if self._expected is not None else self.allowed
 
-    def _matches(self, sender: str) -> bool:
-        if self.allowed.startswith('/'):
-            return (sender if sender.startswith('/') else '/' + sender) == self.allowed
-        return sender.rsplit('/', 1)[-1] == self.allowed
+    def verdict(self, gid: bytes, msg=None) -> tuple[bool, str]:
+        """(accepted, sender's node name) of a message ``msg`` from publisher ``gid``."""
+        name = self._names.get(gid)
+        if name is None:
+            name = self._lookup(gid)
+            if name is None:     # not cached: the graph may know it next time
+                return False, f'{UNATTRIBUTED} (gid {gid_text(gid)})'
+            self._names[gid] = name
+        expected = self.expected(msg)
+        return expected == ANY_SENDER or matches(name, expected), name
 
     def _find(self, gid: bytes) -> str | None:
         self.lookups += 1

@@ -117,6 +117,35 @@ def _participants(value: Any, mode: str) -> tuple[str, ...]:
     return names
 
 
+ANY_SENDER = '*'
+
+
+def _ack_senders(value: Any, participants: tuple[str, ...]) -> tuple[tuple[str, str], ...]:
+    """``ack_senders``: ``participant=node`` entries (the node that acknowledges as a participant
+    renamed by its ``participant_name``; ``node`` may be ``'*'``, any sender), or ``'*'`` alone
+    (any sender for every participant). -> ((participant, node), ...) for the named ones."""
+    name = 'ack_senders'
+    if value is None:
+        value = []
+    if not isinstance(value, (list, tuple)) or not all(isinstance(v, str) for v in value):
+        raise ConfigError(name, f"must be a list of 'participant=node' strings, got {value!r}")
+    if list(value) == [ANY_SENDER]:
+        return tuple((p, ANY_SENDER) for p in participants)
+    pairs: dict[str, str] = {}
+    for entry in value:
+        participant, sep, node = (part.strip() for part in entry.partition('='))
+        if not sep or not participant or not node:
+            raise ConfigError(name, f"entry {entry!r} is not 'participant=node' (or '*' alone: "
+                                    'acknowledgements from any sender)')
+        if participant not in participants:
+            raise ConfigError(name, f'entry {entry!r} names {participant!r}, which is not among '
+                                    f'the participants {list(participants)}')
+        if participant in pairs:
+            raise ConfigError(name, f'names participant {participant!r} twice')
+        pairs[participant] = node
+    return tuple(pairs.items())
+
+
 @dataclass(frozen=True)
 class ClockConfig:
     """Validated clock parameters; times in integer nanoseconds, timeouts in wall seconds."""
@@ -130,6 +159,16 @@ class ClockConfig:
     ack_timeout_s: float
     startup_timeout_s: float
     start_paused: bool
+    # (participant, node) where the node acknowledging as a participant is not of its name
+    ack_senders: tuple[tuple[str, str], ...] = ()
+
+    def ack_sender(self, participant: str) -> str:
+        """The node whose acknowledgements (and parked notes) may name ``participant``: its
+        ``ack_senders`` entry, else the participant's own name ('*': any sender)."""
+        for name, node in self.ack_senders:
+            if name == participant:
+                return node
+        return participant
 
     @property
     def last_index(self) -> int:
@@ -182,7 +221,8 @@ def config_from_parameters(values: Mapping[str, Any]) -> ClockConfig:
         ack_timeout_s=_positive_float('ack_timeout_s', values.get('ack_timeout_s', 10.0)),
         startup_timeout_s=_positive_float('startup_timeout_s',
                                           values.get('startup_timeout_s', 30.0)),
-        start_paused=start_paused)
+        start_paused=start_paused,
+        ack_senders=_ack_senders(values.get('ack_senders'), participants))
 
 
 def _end_ns(value: Any, start_ns: int, step_ns: int) -> int:

@@ -15,7 +15,7 @@ from rclpy.duration import Duration
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 
-from gnc_sim import lockstep
+from gnc_sim import authority, health, lockstep
 from gnc_sim.clock import core, standard
 from gnc_sim.clock.core import format_time
 
@@ -38,6 +38,10 @@ PARAMETERS = {
     'startup_timeout_s': (30.0, 'Lockstep: wall seconds the participants may take to ack '
                                 'tick 0 (they may still be starting)'),
     'start_paused': (False, 'Start paused: no tick until /clock/resume or /clock/step'),
+    'ack_senders': ([], "Lockstep: an ack (or parked note) naming a participant is taken only from "
+                        "the node of that name; 'participant=node' names another node (a "
+                        "participant renamed by its participant_name), 'participant=*' or '*' "
+                        'alone takes them from any sender'),
 }
 
 
@@ -101,6 +105,8 @@ class SimClock(Node):
         self._unknown_warned: set[str] = set()
         self._future_warned = False
         self._steps_due: list[_Later] = []     # StepSimulation calls not answered yet
+        # wrong_sender: an ack or parked note naming a participant, from another node (ignored)
+        self.health = health.Health(self, kinds=('wrong_sender',))
         self._make_interfaces()
         self.get_logger().info(self._describe())
 
@@ -125,10 +131,18 @@ class SimClock(Node):
                                                  lockstep.STATUS_QOS)
         self._status_type = ClockStatus
         if self.config.lockstep:
-            self.create_subscription(TickAck, lockstep.ACK_TOPIC, self._on_ack,
-                                     lockstep.ACK_QOS)
-            self.create_subscription(TickParked, lockstep.PARKED_TOPIC, self._on_parked,
-                                     lockstep.ACK_QOS)
+            senders = {p: self.config.ack_sender(p) for p in self.config.participants}
+
+            def sender_of(msg) -> str:      # the node that may speak for msg.participant
+                return senders.get(msg.participant, msg.participant)
+            if all(node == authority.ANY_SENDER for node in senders.values()):
+                sender_of = authority.ANY_SENDER     # ack_senders ['*']: plain subscriptions
+            self.ack_authority = authority.AuthorizedSubscription(
+                self, TickAck, lockstep.ACK_TOPIC, lockstep.ACK_QOS, sender_of,
+                self._on_ack_from)
+            self.parked_authority = authority.AuthorizedSubscription(
+                self, TickParked, lockstep.PARKED_TOPIC, lockstep.ACK_QOS, sender_of,
+                self._on_parked_from)
         self.create_service(Trigger, lockstep.PAUSE_SERVICE, self._on_pause)
         self.create_service(Trigger, lockstep.RESUME_SERVICE, self._on_resume)
         self.create_service(StepClock, lockstep.STEP_SERVICE, self._on_step)
@@ -181,9 +195,33 @@ class SimClock(Node):
                     return
 
     def _send_tick(self, t_ns: int) -> None:
+        self.health.on_tick(t_ns)     # /diagnostics if a warning count changed (gnc_sim.health)
         stamp = self._tick.clock
         stamp.sec, stamp.nanosec = divmod(t_ns, core.NS_PER_S)
         self._clock_pub.publish(self._tick)
+
+    def _on_ack_from(self, msg, accepted: bool, sender: str) -> None:
+        if accepted:
+            self._on_ack(msg)
+        else:
+            self._wrong_sender('acknowledgement', lockstep.ACK_TOPIC, msg, sender)
+
+    def _on_parked_from(self, msg, accepted: bool, sender: str) -> None:
+        if accepted:
+            self._on_parked(msg)
+        else:
+            self._wrong_sender('parked note', lockstep.PARKED_TOPIC, msg, sender)
+
+    def _wrong_sender(self, what: str, topic: str, msg, sender: str) -> None:
+        """An ack or parked note naming a participant, sent by another node: counted, logged,
+        and nothing else (the clock goes on waiting for the participant itself)."""
+        claimed = msg.participant
+        expected = self.ack_authority.expected(msg)
+        self.health.reject(
+            'wrong_sender',
+            f'{what} on {topic} of tick t={format_time(lockstep.stamp_to_ns(msg.stamp))} s as '
+            f'participant {claimed!r} from {sender!r} rejected: only node {expected!r} speaks for '
+            f"{claimed!r} (parameter ack_senders)", f'{sender} as {claimed}')
 
     def _on_ack(self, msg) -> None:
         stamp, due = msg.stamp, msg.next_due

@@ -4,7 +4,9 @@ Answers every gnc_msgs/AttitudeState on /demo/attitude_state with a gnc_msgs/Dip
 /demo/dipole_command stamped with that state's stamp: m = -k (b x omega) / |b|^2, each axis
 clipped to +-``dipole_limit_am2``. As a lockstep participant it acknowledges tick t once it has
 answered the state stamped t; a tick whose state has not arrived yet is parked and acknowledged
-from the state's callback.
+from the state's callback. A state in another frame than ``body`` is answered with a zero dipole
+(counted ``wrong_frame``: the run health, gnc_sim.health; ``commands`` and ``saturated`` are
+counted too, as information).
 
 Live parameters (``ros2 param set controller gain 0.0002``): ``gain`` and ``dipole_limit_am2``,
 validated by ``controller_params`` and applied from the next tick (``gnc_sim.live_params``).
@@ -14,13 +16,14 @@ from __future__ import annotations
 
 from rclpy.node import Node
 
-from gnc_sim import lockstep
+from gnc_sim import health, lockstep
 from gnc_sim.demo import dynamics
 from gnc_sim import live_params
 from gnc_sim.live_params import LiveParameters
 
 STATE_TOPIC = '/demo/attitude_state'
 COMMAND_TOPIC = '/demo/dipole_command'
+FRAME = 'body'
 
 
 def controller_params(node: Node) -> dynamics.ControllerParams:
@@ -56,7 +59,9 @@ class DemoController(Node):
         self.live = LiveParameters(self, controller_params, self._apply_params)
         self._answered_ns: int | None = None     # stamp of the newest state answered
         self._command = DipoleCommand()
-        self._command.header.frame_id = 'body'
+        self._command.header.frame_id = FRAME
+        self.health = health.Health(self, informational=('commands', 'saturated'),
+                                    kinds=('wrong_frame', 'commands', 'saturated'))
         self._command_pub = self.create_publisher(DipoleCommand, COMMAND_TOPIC,
                                                   lockstep.DATA_QOS)
         self.create_subscription(AttitudeState, STATE_TOPIC, self._on_state, lockstep.DATA_QOS)
@@ -74,9 +79,18 @@ class DemoController(Node):
         if self._answered_ns is not None and stamp <= self._answered_ns:
             return                                  # a repeat (transient-local replay)
         self.live.at(stamp)
-        w, b = msg.angular_velocity_body_radps, msg.magnetic_field_body_t
-        dipole, saturated = dynamics.rate_damping_dipole(
-            (w.x, w.y, w.z), (b.x, b.y, b.z), self.params.gain, self.params.dipole_limit_am2)
+        if msg.header.frame_id == FRAME:
+            w, b = msg.angular_velocity_body_radps, msg.magnetic_field_body_t
+            dipole, saturated = dynamics.rate_damping_dipole(
+                (w.x, w.y, w.z), (b.x, b.y, b.z), self.params.gain, self.params.dipole_limit_am2)
+        else:
+            self.health.reject('wrong_frame', f'state stamped t={lockstep.format_time(stamp)} s '
+                               f'in frame {msg.header.frame_id!r}, expected {FRAME!r}: zero dipole '
+                               'commanded')
+            dipole, saturated = [0.0, 0.0, 0.0], [False, False, False]
+        self.health.count('commands')
+        if any(saturated):
+            self.health.count('saturated')
         cmd = self._command
         cmd.header.stamp = msg.header.stamp
         cmd.dipole_body_am2.x, cmd.dipole_body_am2.y, cmd.dipole_body_am2.z = dipole

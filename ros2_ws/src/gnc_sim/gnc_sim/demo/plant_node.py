@@ -4,17 +4,28 @@ Every tick t_k it publishes gnc_msgs/AttitudeState on /demo/attitude_state stamp
 [t_k, t_k+1) it holds the gnc_msgs/DipoleCommand stamped t_k (zero-order hold): at tick k+1 it
 integrates once that command is there; if it is not there yet, the tick is parked and finished
 (and acknowledged) in the command's callback. Physics in ``gnc_sim.demo.dynamics``.
+
+Commands are taken only from the node ``command_sender`` names (default ``controller``; ``'*'``
+any sender, gnc_sim.authority) and only in frame ``body``: others are rejected, counted
+(``wrong_sender`` with the sender, ``wrong_frame``: the run health, gnc_sim.health) and logged,
+and the plant goes on waiting for its controller's command.
 """
 
 from __future__ import annotations
 
 from rclpy.node import Node
 
-from gnc_sim import lockstep
+from gnc_sim import authority, health, lockstep
 from gnc_sim.demo import dynamics
 
 STATE_TOPIC = '/demo/attitude_state'
 COMMAND_TOPIC = '/demo/dipole_command'
+FRAME = 'body'
+
+
+def declare_command_sender(node) -> str:
+    """``command_sender``: the only node whose dipole commands are applied (gnc_sim.authority)."""
+    return authority.declare_commander(node, 'command_sender', 'controller', COMMAND_TOPIC)
 
 
 def plant_params(node: Node) -> dynamics.PlantParams:
@@ -42,7 +53,9 @@ def declare_parameters(node) -> dynamics.PlantParams:
     """Every parameter the node declares (its own and the lockstep participant's), validated:
     what ``python -m gnc_sim.orchestrator check`` runs offline (docs/architecture.md)."""
     lockstep.participant_parameters(node)
-    return plant_params(node)
+    params = plant_params(node)
+    declare_command_sender(node)
+    return params
 
 
 class DemoPlant(Node):
@@ -59,12 +72,14 @@ class DemoPlant(Node):
         self._latest_command: tuple[int, list[float]] | None = None
         self._parked_ns: int | None = None             # tick waiting for its command
         self._state = AttitudeState()
-        self._state.header.frame_id = 'body'
+        self._state.header.frame_id = FRAME
         self._state.magnetic_field_body_t.x, self._state.magnetic_field_body_t.y, \
             self._state.magnetic_field_body_t.z = self.params.field_body_t
         self._state_pub = self.create_publisher(AttitudeState, STATE_TOPIC, lockstep.DATA_QOS)
-        self.create_subscription(DipoleCommand, COMMAND_TOPIC, self._on_command,
-                                 lockstep.DATA_QOS)
+        self.health = health.Health(self, kinds=('wrong_sender', 'wrong_frame'))
+        self.authority = authority.AuthorizedSubscription(
+            self, DipoleCommand, COMMAND_TOPIC, lockstep.DATA_QOS, declare_command_sender(self),
+            self._on_command)
         self.participant = lockstep.LockstepParticipant(self, self._on_tick)
 
     def _on_tick(self, t_ns: int) -> bool:
@@ -100,8 +115,19 @@ class DemoPlant(Node):
             'holding the newest one (not in lockstep?)', once=True)
         self._step(latest[1] if latest else [0.0, 0.0, 0.0])
 
-    def _on_command(self, msg) -> None:
+    def _on_command(self, msg, accepted: bool = True, sender: str = '') -> None:
         stamp = lockstep.stamp_to_ns(msg.header.stamp)
+        if not accepted:
+            self.health.reject('wrong_sender', f'command on {COMMAND_TOPIC} stamped '
+                               f't={lockstep.format_time(stamp)} s from {sender!r} rejected: only '
+                               f'{self.authority.allowed!r} commands this plant (parameter '
+                               'command_sender)', sender)
+            return
+        if msg.header.frame_id != FRAME:
+            self.health.reject('wrong_frame', f'command stamped t={lockstep.format_time(stamp)} s '
+                               f'rejected: header.frame_id {msg.header.frame_id!r}, expected '
+                               f'{FRAME!r}')
+            return
         dipole = [msg.dipole_body_am2.x, msg.dipole_body_am2.y, msg.dipole_body_am2.z]
         if self._latest_command is None or stamp >= self._latest_command[0]:
             self._latest_command = (stamp, dipole)

@@ -132,6 +132,8 @@ class InProcessHost:
             return
         self._exit_codes[name] = code
         self._exits.append((name, how, code))
+        if name in self.nodes:
+            self.interrupt([name])     # its final health counts, as run_node publishes them on exit
         node = self.nodes.pop(name, None)
         if node is not None:
             from gnc_sim import authority

@@ -623,8 +623,9 @@ class _Run:
 
 
 def _reports_health(node) -> bool:
-    """gnc nodes built on gnc_sim.health (all but the clock and the demo graph's)."""
-    return node.package not in ('gnc_sim',)
+    """gnc nodes built on gnc_sim.health: every node of the graph's packages (the sim clock and
+    the demo graph's too)."""
+    return True
 
 
 def _sim_s(recorder: Recorder) -> float | None:

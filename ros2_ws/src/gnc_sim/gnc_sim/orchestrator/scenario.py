@@ -59,6 +59,7 @@ _CLOCK_PARAMS: dict[str, tuple[type, Any]] = {
     'startup_timeout_s': (float, 30.0),
     'participants': (list, []),
     'start_paused': (bool, False),
+    'ack_senders': (list, []),
 }
 
 
@@ -168,6 +169,9 @@ class ClockSpec:
     startup_timeout_s: float
     participants: tuple[str, ...]
     start_paused: bool
+    # the clock's ack_senders: as given, else 'participant=node' for each participant renamed by
+    # its node's participant_name (the clock takes a participant's acks only from its node)
+    ack_senders: tuple[str, ...] = ()
 
     @property
     def ticks(self) -> int:
@@ -209,6 +213,8 @@ class Scenario:
         params = dict(self.recorder_params if name == RECORDER_NAME else self.node(name).params)
         if name == self.clock.node:
             params['start_paused'] = True   # the orchestrator resumes it once recording is ready
+            if self.clock.ack_senders and not params.get('ack_senders'):
+                params['ack_senders'] = list(self.clock.ack_senders)   # renamed participants
         params['use_sim_time'] = True
         if self.seed is not None:
             params['seed'] = self.seed
@@ -740,10 +746,14 @@ def _clock_spec(nodes: tuple[NodeSpec, ...], sections: dict[str, dict]) -> Clock
     # (mode, times, steps and timeouts were checked by the clock's own arithmetic:
     # _check_node_parameters ran gnc_sim.clock.node.declare_parameters offline)
     participants = tuple(values.pop('participants'))
-    _check_participants(participants, values['mode'], nodes, sections, where)
+    renamed = _check_participants(participants, values['mode'], nodes, sections, where)
     if values['mode'] == 'lockstep':
         _check_periods(nodes, sections, values['step_s'], values['start_s'])
-    return ClockSpec(node=clock.name, participants=participants, **values)
+    given = tuple(values.pop('ack_senders'))
+    ack_senders = given if given else tuple(f'{p}={renamed[p]}' for p in participants
+                                            if renamed.get(p, p) != p)
+    return ClockSpec(node=clock.name, participants=participants, ack_senders=ack_senders,
+                     **values)
 
 
 def _check_periods(nodes, sections, step_s: float, start_s: float) -> None:
@@ -783,9 +793,10 @@ def _clock_param(params: dict, key: str, kind: type, default: Any, where: str) -
 
 
 def _check_participants(participants: tuple[str, ...], mode: str, nodes, sections,
-                        where: str) -> None:
+                        where: str) -> dict[str, str]:
+    """Check the clock's participants; -> participant name -> the node acknowledging as it."""
     if mode != 'lockstep':
-        return
+        return {}
     if RECORDER_NAME not in participants:
         raise ScenarioError(f"{where}.participants: must include '{RECORDER_NAME}' (the "
                             "orchestrator's recorder is a lockstep participant, so the clock "
@@ -801,6 +812,7 @@ def _check_participants(participants: tuple[str, ...], mode: str, nodes, section
     if len(set(participants)) != len(participants):
         raise ScenarioError(f'{where}.participants: names a participant twice: '
                             f'{list(participants)}')
+    return renamed
 
 
 def _default_stall_timeout_s(clock: ClockSpec) -> float:
