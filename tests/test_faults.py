@@ -6,6 +6,8 @@ mission manager, guidance, the recorder) works at every tick. Checked:
 
 - ``kill -9`` of each node in turn, mid-run: the run fails naming that node and the signal, every
   other node is stopped, the exit code is non-zero, and what was recorded up to then is kept;
+- each node stopped (SIGSTOP) in turn for longer than a short ack timeout: the run fails naming
+  that node, not the ones waiting on its messages (the clock: a stall, no status), the record kept;
 - every participant slowed (``fault_slowdown_s`` before each acknowledgement, ~10x a tick's
   work): the recordings are byte-identical to the clean run's (lockstep does not depend on speed);
 - two missions at once, each in its own ROS domain: each equals the clean run alone.
@@ -74,6 +76,19 @@ def node_pid(out: Path, name: str) -> int | None:
     return None
 
 
+def wait_until_ticking(proc: subprocess.Popen, out: Path, victim: str) -> int:
+    """The pid of node ``victim`` of the run in ``out`` once 4 ticks are recorded (2 min at most)."""
+    deadline = time.monotonic() + 120
+    pid = None
+    while time.monotonic() < deadline and proc.poll() is None:
+        pid = node_pid(out, victim)
+        if pid and rows(out / 'attitude__state.csv') >= 4:      # ticking: 4 ticks recorded
+            break
+        time.sleep(0.2)
+    assert pid is not None and proc.poll() is None, f'{victim} never ran'
+    return pid
+
+
 @pytest.fixture(scope='module')
 def clean(tmp_path_factory, ros_domain_factory):
     out = tmp_path_factory.mktemp('faults') / 'clean'
@@ -92,15 +107,7 @@ def test_kill_9_of_a_node_fails_the_run_naming_it_and_keeps_the_record(victim, t
     proc = subprocess.Popen(command(out, overrides), env=ros_env, stdout=subprocess.PIPE,
                             stderr=subprocess.PIPE, text=True)
     try:
-        deadline = time.monotonic() + 120
-        pid = None
-        while time.monotonic() < deadline and proc.poll() is None:
-            pid = node_pid(out, victim)
-            if pid and rows(out / 'attitude__state.csv') >= 4:      # ticking: 4 ticks recorded
-                break
-            time.sleep(0.2)
-        assert pid is not None and proc.poll() is None, f'{victim} never ran'
-        os.kill(pid, signal.SIGKILL)
+        os.kill(wait_until_ticking(proc, out, victim), signal.SIGKILL)
         _, stderr = proc.communicate(timeout=120)
     finally:
         if proc.poll() is None:
@@ -116,6 +123,54 @@ def test_kill_9_of_a_node_fails_the_run_naming_it_and_keeps_the_record(victim, t
     assert killed['exit_code'] == -signal.SIGKILL, killed
     assert all(n['exit_code'] is not None for n in results['nodes'])
     # what was recorded up to the kill is kept: a few seconds of sim time, in CSV and in the bag
+    assert results['sim_time_s'] >= 3.0
+    assert rows(out / 'attitude__state.csv') >= 4
+    assert list((out / 'bag').glob('*.mcap'))
+
+
+# A stopped node: the clock times out after STOP_ACK_TIMEOUT_S (the orchestrator declares a stopped
+# clock stalled STALL_MARGIN_S later). Long enough for a tick of this graph on a loaded 2-core
+# machine (the first ticks take well under 1 s; the stop comes after 4 recorded ticks, long before
+# the rendezvous design, which needs the long timeout of SHORT).
+STOP_ACK_TIMEOUT_S = 4.0
+
+
+@pytest.mark.parametrize('victim', NODES)
+def test_a_node_stopped_past_the_ack_timeout_is_named_not_those_waiting_on_it(victim, tmp_path, ros_env):
+    out = tmp_path / 'run'
+    overrides = [o for o in SHORT if not o.startswith(('sim_clock.end_s', 'sim_clock.ack_timeout_s'))] + \
+        ['sim_clock.end_s=100000.0', f'sim_clock.ack_timeout_s={STOP_ACK_TIMEOUT_S}']
+    proc = subprocess.Popen(command(out, overrides), env=ros_env, stdout=subprocess.PIPE,
+                            stderr=subprocess.PIPE, text=True)
+    pid = None
+    try:
+        pid = wait_until_ticking(proc, out, victim)
+        os.kill(pid, signal.SIGSTOP)         # stopped until the run ends (the orchestrator kills it)
+        stopped_at = time.monotonic()
+        _, stderr = proc.communicate(timeout=120)
+        ended_after_s = time.monotonic() - stopped_at
+    finally:
+        if pid is not None:
+            try:
+                os.kill(pid, signal.SIGCONT)
+            except ProcessLookupError:
+                pass
+        if proc.poll() is None:
+            proc.kill()
+            proc.wait()
+    assert proc.returncode != 0, stderr[-3000:]
+    results = json.loads((out / 'results.json').read_text())
+    failure = results['failure']
+    assert results['status'] == 'failed' and failure['culprit'] == victim, failure
+    if victim == 'sim_clock':       # nobody to time out: the orchestrator's stall check
+        assert failure['kind'] == 'stall' and 'the clock sent no status' in failure['reason'], failure
+    else:
+        assert failure['kind'] == 'ack_timeout', failure
+        assert f"participant '{victim}' did not acknowledge tick" in failure['reason'], failure
+        assert ended_after_s >= STOP_ACK_TIMEOUT_S - 1.0     # (the tick may have gone out just before)
+    assert f'run failed' in stderr and victim in stderr, stderr[-2000:]
+    assert all(n['exit_code'] is not None for n in results['nodes'])
+    # what was recorded up to the stop is kept, in CSV and in the bag
     assert results['sim_time_s'] >= 3.0
     assert rows(out / 'attitude__state.csv') >= 4
     assert list((out / 'bag').glob('*.mcap'))
