@@ -242,9 +242,10 @@ def publish_delivered(node: Node, publisher, msg, what: str) -> bool:
     is in the consumers' caches before this node acknowledges its tick: for event messages a
     consumer acts on at a later tick without parking on them (a phase change), whose delivery
     across processes nothing else orders against /clock. False (logged as an error naming
-    ``what``) if that took longer than DELIVERY_TIMEOUT_S of wall time. It costs wall time: with
-    Fast DDS's default heartbeat period the acknowledgements come ~2.7 s later (measured), so it
-    is for rare messages (guidance's impulse commands rely on their lead time instead)."""
+    ``what``) if that took longer than DELIVERY_TIMEOUT_S of wall time. It costs wall time: the
+    readers acknowledge at the writer's next heartbeat, ~3 s with Fast DDS's default period;
+    env.sh's profile (tools/fastdds-discovery.xml) sets 10 ms, which makes it ~10 ms (measured),
+    so it is for rare messages (the phase changes, guidance's impulse commands)."""
     from rclpy.duration import Duration
     publisher.publish(msg)
     if publisher.wait_for_all_acked(Duration(seconds=DELIVERY_TIMEOUT_S)):

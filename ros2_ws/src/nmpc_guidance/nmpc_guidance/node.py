@@ -8,9 +8,10 @@ N-impulse reference X_d(t), u_d. Then, as a lockstep participant:
   ``/target/orbit_state``, frame 'eci') have arrived, solves the horizon problem with the GA
   (``nmpc_guidance.core``: (29) for k = 1..N-2, (31) for k = N-1, the velocity match for k = N),
   publishes gnc_msgs/ImpulseCommand on ``/servicer/impulse_command`` (stamp = the state it
-  answers, burn_start, burn_duration_s, delta_v in ECI) and gnc_msgs/GuidanceStatus on
-  ``/guidance/status``, and only then acknowledges the tick, so the command is at the plant before
-  the clock moves on and its burn starts;
+  answers, burn_start, burn_duration_s, delta_v in ECI; ``lockstep.publish_delivered``: it waits
+  until every reader holds it) and gnc_msgs/GuidanceStatus on ``/guidance/status``, and only then
+  acknowledges the tick, so the command is at the plant before the clock moves on and its burn
+  starts;
 - every other tick is acknowledged at once.
 
 Bad input: a state with NaN/Inf, inside the Earth or unbound, for another spacecraft than its
@@ -459,7 +460,10 @@ class NmpcGuidanceNode(Node):
             lockstep.time_msg(round(decision.burn_start * lockstep.NS_PER_S), cmd.burn_start)
             cmd.burn_duration_s = float(decision.burn_duration)
             cmd.delta_v_eci_mps.x, cmd.delta_v_eci_mps.y, cmd.delta_v_eci_mps.z = (float(c) for c in decision.delta_v)
-            self._command_pub.publish(cmd)
+            # in the orbit plant's cache before this tick is acknowledged (not only thanks to the
+            # decision lead): its burn is then flown from the same tick in every run, however loaded
+            lockstep.publish_delivered(self, self._command_pub, cmd,
+                                       f'impulse command at t={lockstep.format_time(t_ns)} s')
         status = self._status
         lockstep.time_msg(t_ns, status.header.stamp)
         status.horizon = int(decision.index)
