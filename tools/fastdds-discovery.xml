@@ -3,13 +3,16 @@
      FASTRTPS_DEFAULT_PROFILES_FILE unless one is set already). It only shortens the discovery
      announcements: every participant announces itself every 0.5 s instead of every 3 s, so a
      participant whose first discovery exchange was lost (seen under load) is found within 0.5 s
-     instead of 3 s; the lease stays at Fast DDS's default 20 s. Every reliable writer sends its
-     heartbeat every 10 ms (default 3 s) and every reader answers one at once (default 5 ms
-     later): a reader acknowledges what it holds only when a heartbeat asks, so
-     gnc_sim.lockstep.publish_delivered (wait_for_all_acked: a phase change, an impulse command)
-     took ~2.9 s and now takes ~10 ms (measured across two processes); the 0.2 s loop is no
-     slower (bench, docs/architecture.md). Everything else keeps its default (transports, the
-     ROS_AUTOMATIC_DISCOVERY_RANGE set by rmw_fastrtps). docs/architecture.md, "Discovery". -->
+     instead of 3 s; the lease stays at Fast DDS's default 20 s. The writers of the two event
+     topics that gnc_sim.lockstep.publish_delivered waits on (wait_for_all_acked: the mission
+     manager's /mission/phase, guidance's /servicer/impulse_command) send their heartbeat every
+     10 ms (default 3 s), and every reader answers a heartbeat at once (default 5 ms later): a
+     reader acknowledges what it holds only when a heartbeat asks, so such a wait took ~2.9 s and
+     takes ~10 ms (measured across two processes). Only those two topics (rmw_fastrtps applies
+     the profile named after a topic to its writers): a 10 ms heartbeat on every writer cost the
+     mission ~20 % more CPU (docs/architecture.md). Everything else keeps its default
+     (transports, the ROS_AUTOMATIC_DISCOVERY_RANGE set by rmw_fastrtps).
+     docs/architecture.md, "Discovery". -->
 <profiles xmlns="http://www.eprosima.com/XMLSchemas/fastRTPS_Profiles">
   <participant profile_name="gnc_default_participant" is_default_profile="true">
     <rtps>
@@ -21,7 +24,12 @@
       </builtin>
     </rtps>
   </participant>
-  <data_writer profile_name="gnc_default_writer" is_default_profile="true">
+  <data_writer profile_name="/mission/phase">
+    <times>
+      <heartbeatPeriod><sec>0</sec><nanosec>10000000</nanosec></heartbeatPeriod>
+    </times>
+  </data_writer>
+  <data_writer profile_name="/servicer/impulse_command">
     <times>
       <heartbeatPeriod><sec>0</sec><nanosec>10000000</nanosec></heartbeatPeriod>
     </times>

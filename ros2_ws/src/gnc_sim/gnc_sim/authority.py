@@ -203,6 +203,11 @@ class AuthorizedSubscription:
         _READERS.append((node, self._reader))
         node.create_subscription(msg_type, topic, self._on_wake, qos, raw=True)
 
+    def _handle(self, data: bytes, gid: bytes) -> None:
+        msg = self._deserialize(data, self.msg_type)
+        accepted, sender = self.verdict(gid, msg)
+        self.callback(msg, accepted, sender)
+
     def describe(self) -> str:
         if callable(self.allowed):
             return f'{self.topic} <- the node each message names'
@@ -224,10 +229,7 @@ class AuthorizedSubscription:
                 time.sleep(0.0001)
                 continue
             self.taken += 1
-            data_taken, gid = taken
-            msg = self._deserialize(data_taken, self.msg_type)
-            accepted, sender = self.verdict(gid, msg)
-            self.callback(msg, accepted, sender)
+            self._handle(*taken)
 
     def expected(self, msg=None) -> str:
         """The node name (or ``'*'``) that may send ``msg``."""
@@ -235,14 +237,16 @@ class AuthorizedSubscription:
 
     def verdict(self, gid: bytes, msg=None) -> tuple[bool, str]:
         """(accepted, sender's node name) of a message ``msg`` from publisher ``gid``."""
+        expected = self.expected(msg)
+        if expected == ANY_SENDER:
+            return True, self._names.get(gid, '')
         name = self._names.get(gid)
         if name is None:
             name = self._lookup(gid)
             if name is None:     # not cached: the graph may know it next time
                 return False, f'{UNATTRIBUTED} (gid {gid_text(gid)})'
             self._names[gid] = name
-        expected = self.expected(msg)
-        return expected == ANY_SENDER or matches(name, expected), name
+        return matches(name, expected), name
 
     def _find(self, gid: bytes) -> str | None:
         self.lookups += 1
