@@ -23,7 +23,8 @@ TICKS = 21
 TOPICS = {'/clock': 'rosgraph_msgs/msg/Clock',
           '/demo/attitude_state': 'gnc_msgs/msg/AttitudeState',
           '/demo/dipole_command': 'gnc_msgs/msg/DipoleCommand',
-          '/parameter_changes': 'rcl_interfaces/msg/ParameterEvent'}
+          '/parameter_changes': 'rcl_interfaces/msg/ParameterEvent',
+          '/diagnostics': 'diagnostic_msgs/msg/DiagnosticArray'}   # each node's final health counts
 
 
 def read_mcap(bag: Path) -> tuple[dict[str, int], list[tuple[str, int, bytes]]]:
@@ -132,7 +133,7 @@ def test_play_republishes_every_message_as_recorded_with_the_sim_time_on_clock(
     finally:
         listener.close()
     assert result.returncode == 0, result.stderr
-    assert result.stderr.startswith(f'Playing {recorded}: {len(messages)} messages on 4 topics')
+    assert result.stderr.startswith(f'Playing {recorded}: {len(messages)} messages on {len(TOPICS)} topics')
     for topic in ('/clock', '/demo/dipole_command'):
         assert listener.received[topic] == [m[2] for m in messages if m[0] == topic], topic
     ticks = [deserialize_message(d, Clock).clock for d in listener.received['/clock']]
