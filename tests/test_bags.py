@@ -189,8 +189,12 @@ def test_two_runs_give_identical_message_data(runs):
     """Per topic the same messages (log time and CDR bytes) in the same order, and so the same
     sorted list of (topic, log time, bytes); the same metadata.yaml."""
     first, second = (read_mcap(r.run_dir / 'bag')[1] for r in runs)
-    for topic in ('/clock', *DATA):
+    for topic in ('/clock', '/diagnostics', *DATA):
         assert [m[1:3] for m in first if m[0] == topic] == [m[1:3] for m in second if m[0] == topic]
+    # the nodes' final /diagnostics share the last tick's log time and arrive in any order: the
+    # recorder writes them in the order of their bytes (recorder.SEVERAL_PUBLISHERS)
+    final = [m[1:3] for m in first if m[0] == '/diagnostics']
+    assert len({log_ns for log_ns, _ in final}) == 1 and final == sorted(final)
     assert sorted(m[:3] for m in first) == sorted(m[:3] for m in second)
     assert (runs[0].run_dir / 'bag' / 'metadata.yaml').read_bytes() == \
         (runs[1].run_dir / 'bag' / 'metadata.yaml').read_bytes()

@@ -111,10 +111,6 @@ def bag_messages(run: Path) -> dict[str, list[tuple[int, bytes]]]:
     with Reader(run / 'bag') as reader:
         for connection, log_ns, data in reader.messages():
             found.setdefault(connection.topic, []).append((log_ns, bytes(data)))
-    # each node's final health counts come at the same log time (the last tick), in the order
-    # they arrived: compared as a set of messages
-    if '/diagnostics' in found:
-        found['/diagnostics'].sort()
     return found
 
 

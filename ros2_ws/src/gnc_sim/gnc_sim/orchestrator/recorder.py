@@ -12,8 +12,9 @@ also forwarded to it, and each tick; without one the callbacks are the same as e
 from __future__ import annotations
 
 import csv
+import json
 import time
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, Callable
 
@@ -27,6 +28,12 @@ from .scenario import WALL_DIR, RecordSpec
 RECORD_DEPTH = 1000
 MAIN_BAG, WALL_BAG = 'bag', 'wall'     # the reproducible bag (<run>/bag), the wall one (<run>/wall/bag)
 CLOCK_TOPIC = '/clock'
+# Topics several nodes publish on at the same sim time (each node's /diagnostics counts at the last
+# tick, parameter changes of several nodes at one tick): their arrival order is the machine's, so
+# the reproducible bag writes the messages of one log time in the order of their CDR bytes (each
+# names its node). They are held until a later log time arrives or the bag closes; a periodic
+# flush leaves them held, so a recorder killed outright loses at most that one tick of them.
+SEVERAL_PUBLISHERS = frozenset({'/diagnostics', '/parameter_changes'})
 # Topics of the graph whose messages depend on wall timing, so they go to the wall bag: the
 # clock's periodic status, the acknowledgements (repeated when a tick is resent) and parked
 # notes (sent when an input comes after its tick), the nodes' log (wall-clock text and timing)
@@ -93,6 +100,8 @@ class Route:
     stamped: bool
     late: bool = False
     last_ns: int | None = None
+    held: list[bytes] = field(default_factory=list)   # SEVERAL_PUBLISHERS: this log time's
+    held_ns: int | None = None                                     # messages, not yet in the bag
 
 
 class Recorder:
@@ -275,7 +284,12 @@ class Recorder:
         return self.bags[name]
 
     def _channel(self, name: str, topic: str, type_name: str, offered) -> bag_mod.Channel:
-        return self._bag(name).add_topic(topic, type_name, [bag_mod.qos_dict(q) for q in offered])
+        # One entry per distinct offered profile (rosbag2 lists one per publisher): how many of a
+        # topic's publishers (each node's /diagnostics, say) the recorder has discovered when it
+        # subscribes is a race, and the reproducible bag's metadata must not depend on it.
+        # Several distinct ones are listed in a fixed order, not in the order of discovery.
+        distinct = {json.dumps(profile, sort_keys=True): profile for profile in map(bag_mod.qos_dict, offered)}
+        return self._bag(name).add_topic(topic, type_name, [distinct[key] for key in sorted(distinct)])
 
     def _on_matched(self, topic: str) -> Callable:
         def callback(status) -> None:
@@ -338,7 +352,20 @@ class Recorder:
             wall.write(channel, log_ns, data)
             return
         route.last_ns = log_ns
-        self.bags[route.bag].write(route.channel, log_ns, data)
+        if route.topic not in SEVERAL_PUBLISHERS:
+            self.bags[route.bag].write(route.channel, log_ns, data)
+            return
+        if route.held_ns is not None and log_ns != route.held_ns:
+            self._release(route)
+        route.held_ns = log_ns
+        route.held.append(data)
+
+    def _release(self, route: Route) -> None:
+        """Write the held messages of one log time in the order of their bytes (SEVERAL_PUBLISHERS)."""
+        for data in sorted(route.held):
+            self.bags[route.bag].write(route.channel, route.held_ns, data)
+        route.held.clear()
+        route.held_ns = None
 
     def records(self) -> dict[str, list[dict[str, Any]]]:
         """{topic: rows} of everything recorded (the ``records`` argument of figures), read back
@@ -357,9 +384,16 @@ class Recorder:
         for bag in self.bags.values():
             bag.flush()
 
+    def release_held(self) -> None:
+        """The nodes have stopped: write the held messages of SEVERAL_PUBLISHERS topics."""
+        for route in self.routes.values():
+            if route.held:
+                self._release(route)
+
     def close(self) -> None:
         for sink in self.sinks.values():
             sink.close()
+        self.release_held()
         for bag in self.bags.values():
             bag.close()
         self.node.destroy_node()

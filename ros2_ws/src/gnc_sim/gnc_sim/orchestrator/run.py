@@ -548,6 +548,7 @@ class _Run:
         if host is not None:
             host.stop()
         if recorder is not None:
+            recorder.release_held()
             recorder.flush()
 
     def _finish(self, outcome: Outcome, recorder: Recorder | None, host) -> RunResult:
