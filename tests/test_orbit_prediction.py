@@ -41,6 +41,9 @@ def test_kepler_matches_a_numerical_two_body_integration(eccentricity, dt):
     assert np.max(np.abs(predicted[3:] - truth[3:])) < 1e-8
     fast = kepler.kepler_propagate_fast(rv0[None], np.array([dt]), STANDARD.mu)[0]
     assert np.max(np.abs(fast[:3] - truth[:3])) < 1e-5
+    # the attitude plant's path: the elements once per orbit-plant sample, then advanced per tick
+    cached = kepler.kepler_propagate_elements(kepler.kepler_elements(rv0, STANDARD.mu), dt, STANDARD.mu)
+    assert np.array_equal(cached, predicted)
 
 
 def test_the_guidance_uses_the_same_kepler_function():

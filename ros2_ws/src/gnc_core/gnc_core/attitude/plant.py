@@ -27,7 +27,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..orbit.constants import STANDARD
-from ..orbit.kepler import kepler_propagate
+from ..orbit.kepler import kepler_elements, kepler_propagate_elements
 from . import field as geomag
 from . import igrf as igrf_field
 from . import quaternion as quat
@@ -238,6 +238,7 @@ class SpacecraftPlant:
         # the two-body prediction between its samples
         self.orbit_measured: tuple[float, np.ndarray, np.ndarray] | None = None
         self.orbit_mu = float(orbit_mu)
+        self._orbit_elements = None     # (orbit_measured, its equinoctial elements): predict_orbit
         # (t [s], b_O [T]) at self.t_ns, from the last advance (field_body's published value)
         self._field_now: tuple[float, list[float]] | None = None
 
@@ -283,7 +284,11 @@ class SpacecraftPlant:
         sample. Its error is the neglected J2 (and any other force) acceleration a: about a dt^2 / 2,
         with a = 0.011-0.022 m/s^2 at 650 km: 5-11 mm after 1 s."""
         t0, r, v = self.orbit_measured
-        rv = kepler_propagate(np.concatenate([r, v]), t_ns / NS_PER_S - t0, self.orbit_mu)
+        cached = self._orbit_elements
+        if cached is None or cached[0] is not self.orbit_measured:   # once per orbit-plant sample
+            cached = self._orbit_elements = (self.orbit_measured,
+                                             kepler_elements(np.concatenate([r, v]), self.orbit_mu))
+        rv = kepler_propagate_elements(cached[1], t_ns / NS_PER_S - t0, self.orbit_mu)
         return rv[:3], rv[3:]
 
     def advance_on_orbit(self, t_ns: int, dipole, measured=None) -> None:

@@ -20,9 +20,18 @@ def kepler_propagate(rv, dt, mu):
     Exact Kepler motion: the mean longitude of the osculating equinoctial elements advances by n dt,
     with n = sqrt(mu / a^3). Works for any elliptic orbit except retrograde equatorial (core limitation).
     """
-    rv = as_vectors(rv, 'rv', 6)
+    return kepler_propagate_elements(kepler_elements(rv, mu), dt, mu)
+
+
+def kepler_elements(rv, mu):
+    """The osculating equinoctial elements (..., 6) that :func:`kepler_propagate` advances, from rv
+    (..., 6) [m, m/s]: for a caller that propagates one state to many times (the attitude plant)."""
+    return el.cartesian_to_equinoctial(as_vectors(rv, 'rv', 6), mu)
+
+
+def kepler_propagate_elements(x, dt, mu):
+    """:func:`kepler_propagate` from ``kepler_elements(rv, mu)``: the same numbers, bit for bit."""
     dt = as_finite(dt, 'dt')
-    x = el.cartesian_to_equinoctial(rv, mu)
     x, dt = np.broadcast_arrays(x, dt[..., None])
     x = x.copy()
     x[..., 5] = x[..., 5] + np.sqrt(mu / x[..., 0] ** 3) * dt[..., 0]
