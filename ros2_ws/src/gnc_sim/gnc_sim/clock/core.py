@@ -22,6 +22,8 @@ from dataclasses import dataclass
 from decimal import Decimal, InvalidOperation
 from typing import Any, Mapping
 
+from gnc_sim.authority import ANY_SENDER   # the commander value 'any sender' (no ROS import)
+
 NS_PER_S = 1_000_000_000
 MODES = ('lockstep', 'paced', 'fast')
 # builtin_interfaces/Time.sec is an int32.
@@ -115,9 +117,6 @@ def _participants(value: Any, mode: str) -> tuple[str, ...]:
         raise ConfigError(name, 'must name at least one participant in lockstep mode (the '
                                 'nodes whose acknowledgements the clock waits for)')
     return names
-
-
-ANY_SENDER = '*'
 
 
 def _ack_senders(value: Any, participants: tuple[str, ...]) -> tuple[tuple[str, str], ...]:
