@@ -133,7 +133,7 @@ def test_kill_9_of_a_node_fails_the_run_naming_it_and_keeps_the_record(victim, t
 # machine (the first ticks take well under 1 s; the stop comes after 4 recorded ticks, long before
 # the rendezvous design, which needs the long timeout of SHORT).
 STOP_ACK_TIMEOUT_S = 4.0
-READERS_OF = {'attitude_plant': {'mission_manager'}}   # see the test: the one case seen named beside
+READERS_OF = {'attitude_plant': {'detumble_ctrl', 'mission_manager'}}   # read its state: see the test
 
 
 @pytest.mark.parametrize('victim', NODES)
@@ -164,11 +164,12 @@ def test_a_node_stopped_past_the_ack_timeout_is_named_not_those_waiting_on_it(vi
     failure = results['failure']
     named = failure['culprit'].split(', ')
     assert results['status'] == 'failed' and victim in named, failure
-    # Seen once in about ten runs (a fresh-clone CI, 2026-12-24): the attitude plant stopped and the
-    # mission manager, which reads its states, named beside it, neither acknowledged nor parked at
-    # that tick, its parked note never reaching the clock; not understood yet (a SIGSTOP in the
-    # middle of the plant's shared-memory delivery to it is a guess). A node is named alone, or
-    # with readers of its own data only, never a node independent of it (issue 10, noted there).
+    # A node stopped while it was itself parked on an input of the tick (the attitude plant waits for
+    # the orbit plant's state at each 1 s orbit tick: the input came, but to a stopped process) is
+    # excused like the nodes parked on its state; when every overdue participant is excused the
+    # clock names them all rather than guess (clock.core.late_participants). Seen in 5 of 12 idle
+    # runs, 2026-12-24: 'attitude_plant, detumble_ctrl, mission_manager'. The victim is always
+    # named, and beside it only nodes that wait on its data, never a node independent of it.
     assert set(named) - {victim} <= READERS_OF.get(victim, set()), failure
     if victim == 'sim_clock':       # nobody to time out: the orchestrator's stall check
         assert failure['kind'] == 'stall' and 'the clock sent no status' in failure['reason'], failure
