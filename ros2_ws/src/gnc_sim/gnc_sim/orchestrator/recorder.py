@@ -100,8 +100,9 @@ class Route:
     stamped: bool
     late: bool = False
     last_ns: int | None = None
-    held: list[bytes] = field(default_factory=list)   # SEVERAL_PUBLISHERS: this log time's
-    held_ns: int | None = None                                     # messages, not yet in the bag
+    # SEVERAL_PUBLISHERS topics: the messages of log time held_ns, not yet in the bag
+    held: list[bytes] = field(default_factory=list)
+    held_ns: int | None = None
 
 
 class Recorder:
