@@ -183,6 +183,64 @@ def test_parked_notes_of_other_ticks_and_names_do_not_excuse():
     assert core.late_participants({'plant'}, 5, {}) == (['plant'], {})
 
 
+def test_a_participant_parked_on_an_input_already_published_is_late_itself():
+    # The mission's case: the attitude plant parked on the orbit plant's state of the tick, and
+    # was stopped after the orbit plant had published it and acknowledged; the controller and the
+    # manager parked on the attitude plant's state. Without the topics every overdue participant
+    # would be excused (and all named); with them the stopped plant alone is late.
+    clock = ClockCore(make(participants=['orbit', 'plant', 'controller', 'manager'], ack_timeout_s=2.0))
+    clock.publish(0.0)
+    for p in ('orbit', 'plant', 'controller', 'manager'):
+        clock.acknowledge(p, 0)
+    clock.publish(1.0)
+    clock.acknowledge('orbit', 100_000_000)
+    clock.note_parked('plant', 100_000_000, 100_000_000, ['/servicer/orbit_state'])
+    for p in ('controller', 'manager'):
+        clock.note_parked(p, 100_000_000, 100_000_000, ['/attitude/state'])
+    publishers = {'/servicer/orbit_state': ['orbit'], '/attitude/state': ['plant']}
+    asked = []
+
+    def producers(topic):
+        asked.append(topic)
+        return publishers.get(topic)
+    assert clock.check_timeout(2.5, producers) is None and not asked   # asked only at a timeout
+    error = clock.check_timeout(3.5, producers)
+    assert clock.late == ['plant'], error
+    assert error == ("participant 'plant' did not acknowledge tick t=0.100000000 s within 2.0 s; "
+                     "'controller' (an input stamped t=0.100000000 s), 'manager' (an input stamped "
+                     't=0.100000000 s) wait for it, parked')
+    # the same notes without a graph to ask: nobody singled out on a guess
+    assert core.late_participants(clock.waiting, 100_000_000, clock.parked)[0] == \
+        ['controller', 'manager', 'plant']
+
+
+def test_a_parked_participant_is_excused_while_one_of_its_producers_is_overdue():
+    notes = {'plant': core.ParkedNote(5, 5, ('/orbit',)),
+             'controller': core.ParkedNote(5, 5, ('/state', '/field'))}
+    publishers = {'/orbit': {'orbit'}, '/state': {'plant'}, '/field': {'sensor'}}.get
+    # the orbit plant overdue: it is late, both parked ones wait (the controller through the plant)
+    assert core.late_participants({'orbit', 'plant', 'controller'}, 5, notes, publishers) == \
+        (['orbit'], {'controller': 5, 'plant': 5})
+    # a topic nobody known publishes, or a producer that is the participant itself: unknown,
+    # the note excuses as without topics
+    odd = {'controller': core.ParkedNote(5, 5, ('/nobody',)), 'plant': core.ParkedNote(5, 5, ('/state',))}
+    assert core.late_participants({'controller', 'plant', 'x'}, 5, odd, publishers) == \
+        (['x'], {'controller': 5, 'plant': 5})
+    # a note of an earlier tick's input stays late whatever its producers
+    early = {'plant': core.ParkedNote(5, 4, ('/cmd',))}
+    assert core.late_participants({'plant', 'controller'}, 5, early, {'/cmd': ['controller']}.get)[0] == \
+        ['controller', 'plant']
+
+
+def test_a_newer_parked_note_of_the_same_tick_replaces_the_first():
+    clock = _at_tick_one()
+    clock.note_parked('plant', 100_000_000, 100_000_000, ['/orbit'])
+    clock.note_parked('plant', 100_000_000, 0, ['/command'])      # the orbit state came
+    assert clock.parked['plant'] == core.ParkedNote(100_000_000, 0, ('/command',))
+    clock.note_parked('plant', 0, 0, ['/old'])                      # an older tick's: kept out
+    assert clock.parked['plant'].topics == ('/command',)
+
+
 def test_several_overdue_participants_are_all_named():
     clock = ClockCore(make(startup_timeout_s=5.0))
     clock.publish(0.0)

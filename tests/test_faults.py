@@ -133,7 +133,6 @@ def test_kill_9_of_a_node_fails_the_run_naming_it_and_keeps_the_record(victim, t
 # machine (the first ticks take well under 1 s; the stop comes after 4 recorded ticks, long before
 # the rendezvous design, which needs the long timeout of SHORT).
 STOP_ACK_TIMEOUT_S = 4.0
-READERS_OF = {'attitude_plant': {'detumble_ctrl', 'mission_manager'}}   # read its state: see the test
 
 
 @pytest.mark.parametrize('victim', NODES)
@@ -162,20 +161,15 @@ def test_a_node_stopped_past_the_ack_timeout_is_named_not_those_waiting_on_it(vi
     assert proc.returncode != 0, stderr[-3000:]
     results = json.loads((out / 'results.json').read_text())
     failure = results['failure']
-    named = failure['culprit'].split(', ')
-    assert results['status'] == 'failed' and victim in named, failure
-    # A node stopped while it was itself parked on an input of the tick (the attitude plant waits for
-    # the orbit plant's state at each 1 s orbit tick: the input came, but to a stopped process) is
-    # excused like the nodes parked on its state; when every overdue participant is excused the
-    # clock names them all rather than guess (clock.core.late_participants). Seen in 5 of 12 idle
-    # runs, 2026-12-24: 'attitude_plant, detumble_ctrl, mission_manager'. The victim is always
-    # named, and beside it only nodes that wait on its data, never a node independent of it.
-    assert set(named) - {victim} <= READERS_OF.get(victim, set()), failure
+    # Named alone, also when it was stopped while itself parked on an input of the tick (the
+    # attitude plant waits for the orbit plant's state at each 1 s orbit tick: the input came, to a
+    # stopped process): its parked note names the topic, whose producer had finished the tick.
+    assert results['status'] == 'failed' and failure['culprit'] == victim, failure
     if victim == 'sim_clock':       # nobody to time out: the orchestrator's stall check
         assert failure['kind'] == 'stall' and 'the clock sent no status' in failure['reason'], failure
     else:
         assert failure['kind'] == 'ack_timeout', failure
-        assert f"'{victim}'" in failure['reason'] and 'did not acknowledge tick' in failure['reason'], failure
+        assert f"participant '{victim}' did not acknowledge tick" in failure['reason'], failure
         assert ended_after_s >= STOP_ACK_TIMEOUT_S - 1.0     # (the tick may have gone out just before)
     assert f'run failed' in stderr and victim in stderr, stderr[-2000:]
     assert all(n['exit_code'] is not None for n in results['nodes'])

@@ -157,7 +157,10 @@ class AttitudePlant(Node):
             self, DipoleCommand, COMMAND_TOPIC, lockstep.DATA_QOS,
             declare_command_sender(self),
             self._on_command)
-        self.participant = lockstep.LockstepParticipant(self, self._on_tick)
+        # a parked tick waits for the orbit state of the tick (the command of the previous
+        # instant says so in _try_step)
+        self.participant = lockstep.LockstepParticipant(
+            self, self._on_tick, inputs=[c['orbit_state_topic']] if self.orbit_mode else [])
         self.orbit_period_ns = self._orbit_period_ns()
         if self.schedule.after_ns:
             self.phase_authority = control_schedule.subscribe_phase(self, c['phase_sender'], self._on_phase)
@@ -220,7 +223,7 @@ class AttitudePlant(Node):
         if command is not None and command[0] == self.model.t_ns:
             self._hold(*command)
         elif self._needs_command():
-            self.participant.parked_on(self.model.t_ns)   # the command of the previous instant
+            self.participant.parked_on(self.model.t_ns, [COMMAND_TOPIC])   # the command of the previous instant
             return False
         self._step()
         return True

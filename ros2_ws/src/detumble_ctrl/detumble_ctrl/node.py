@@ -130,7 +130,8 @@ class DetumbleController(Node):
             self.create_subscription(Imu, GYRO_TOPIC, self._on_gyro, lockstep.DATA_QOS)
         else:
             self.create_subscription(AttitudeState, STATE_TOPIC, self._on_state, lockstep.DATA_QOS)
-        self.participant = lockstep.LockstepParticipant(self, self._on_tick)
+        inputs = [MAGNETOMETER_TOPIC, GYRO_TOPIC] if self.sensor_inputs else [STATE_TOPIC]
+        self.participant = lockstep.LockstepParticipant(self, self._on_tick, inputs=inputs)
         if self.schedule.after_ns:
             self.phase_authority = control_schedule.subscribe_phase(self, self.config['phase_sender'], self._on_phase)
         d = self.design

@@ -94,7 +94,7 @@ class MissionManager(Node):
         self.status_authority = authority.AuthorizedSubscription(
             self, GuidanceStatus, STATUS_TOPIC, lockstep.DATA_QOS,
             declare_status_sender(self), self._on_status)
-        self.participant = lockstep.LockstepParticipant(self, self._on_tick)
+        self.participant = lockstep.LockstepParticipant(self, self._on_tick, inputs=[ATTITUDE_TOPIC])
         self.get_logger().info(f'mission manager: rendezvous once |omega| < {threshold:g} rad/s for '
                                f'{dwell:g} s; hold after the velocity-matching impulse')
 

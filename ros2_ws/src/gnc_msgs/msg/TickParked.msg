@@ -11,3 +11,7 @@ string participant
 # Stamp of the input it waits for: `stamp` (an input of this tick, e.g. the plant's state for a
 # controller) or an earlier tick's (e.g. a plant waiting for the command of the previous tick).
 builtin_interfaces/Time input_stamp
+# Topics of the input(s) it waits for (resolved names); empty: not said. The clock excuses a
+# parked participant only while a participant publishing one of them is itself overdue: one whose
+# input was published (its producers finished the tick) is late itself, e.g. stopped after parking.
+string[] input_topics

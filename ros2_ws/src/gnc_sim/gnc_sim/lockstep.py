@@ -265,6 +265,10 @@ class LockstepParticipant:
         tick is done and acknowledged now. False: deferred; the node calls ``ack(t_ns)`` later.
     :param name: participant name the clock knows; default the ``participant_name`` parameter,
         which defaults to the node's name.
+    :param inputs: the topics a parked tick waits on unless ``parked_on`` says otherwise (the
+        node's input subscriptions; names resolved as the node resolves them). The clock uses
+        them to tell a participant still waiting for its input from one whose input was sent
+        (docs/clock-protocol.md, "Who is late").
 
     Period: the parameter ``lockstep_period_s`` (declared here on every participant, default 0 =
     every tick). With P > 0 (a whole multiple of the clock's step) ``on_tick`` is called only for
@@ -285,7 +289,8 @@ class LockstepParticipant:
     """
 
     def __init__(self, node: Node, on_tick: Callable[[int], bool],
-                 name: str | None = None, follow: bool = False) -> None:
+                 name: str | None = None, follow: bool = False,
+                 inputs: Iterable[str] = ()) -> None:
         from gnc_msgs.msg import TickAck, TickParked
         from rosgraph_msgs.msg import Clock
         self.node = node
@@ -308,6 +313,8 @@ class LockstepParticipant:
         self._ack = TickAck(participant=self.name)
         self._parked = TickParked(participant=self.name)
         self._input_ns: int | None = None      # parked_on() of the tick in on_tick
+        self.inputs = self._resolve(inputs)
+        self._input_topics: list[str] | None = None   # parked_on() topics of that tick
         self._warned_overrun = False
         self._stall_logged = False
         self._ack_pub = node.create_publisher(TickAck, ACK_TOPIC, ACK_QOS)
@@ -343,19 +350,27 @@ class LockstepParticipant:
         self.last_tick_ns = t_ns
         self.ticks += 1
         self._refusing = False
-        self._input_ns = None
+        self._input_ns = self._input_topics = None
         if self.on_tick(t_ns):
             self._finish(t_ns)
         elif self.last_tick_ns == t_ns and self.acked_ns != t_ns:
             self.pending_ns = t_ns
             self._send_parked(t_ns)
 
-    def parked_on(self, input_ns: int) -> None:
+    def parked_on(self, input_ns: int, topics: Iterable[str] | None = None) -> None:
         """Called by ``on_tick`` before it returns False: the parked tick waits for an input
         stamped ``input_ns`` (default: the tick itself, e.g. a controller waiting for the state of
-        this tick; a plant waiting for the previous tick's command says that tick). The clock
-        uses it to name the participant that is actually late (docs/clock-protocol.md)."""
+        this tick; a plant waiting for the previous tick's command says that tick) on ``topics``
+        (default: the participant's ``inputs``). The clock uses it to name the participant that
+        is actually late (docs/clock-protocol.md). Called again while the tick is parked (an
+        input came, another is still missing), it sends the clock the new note."""
         self._input_ns = int(input_ns)
+        self._input_topics = None if topics is None else self._resolve(topics)
+        if self.pending_ns is not None and self.pending_ns == self.last_tick_ns:
+            self._send_parked(self.pending_ns)
+
+    def _resolve(self, topics: Iterable[str]) -> list[str]:
+        return [self.node.resolve_topic_name(t) for t in topics]
 
     def _send_parked(self, t_ns: int) -> None:
         """Tell the clock this tick is parked waiting for an input (TickParked)."""
@@ -363,6 +378,7 @@ class LockstepParticipant:
         msg.stamp.sec, msg.stamp.nanosec = divmod(t_ns, NS_PER_S)
         input_ns = t_ns if self._input_ns is None else self._input_ns
         msg.input_stamp.sec, msg.input_stamp.nanosec = divmod(input_ns, NS_PER_S)
+        msg.input_topics = self.inputs if self._input_topics is None else self._input_topics
         self._parked_pub.publish(msg)
 
     def ack(self, t_ns: int) -> bool:

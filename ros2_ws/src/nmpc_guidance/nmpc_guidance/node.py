@@ -384,7 +384,8 @@ class NmpcGuidanceNode(Node):
                 self, MissionPhase, PHASE_TOPIC, lockstep.DATA_QOS, phase_sender, self._on_phase)
         self._timer = self.create_timer(TIMEOUT_POLL_S, self._check_timeout,
                                         clock=Clock(clock_type=ClockType.STEADY_TIME))
-        self.participant = lockstep.LockstepParticipant(self, self._on_tick)
+        self.participant = lockstep.LockstepParticipant(
+            self, self._on_tick, inputs=[STATE_TOPIC.format(name) for name in names.values()])
         self.live = LiveParameters(self, guidance_config, self._apply_config)
 
     def _apply_config(self, configs, _changes, _t_ns: int) -> None:

@@ -20,7 +20,7 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 from decimal import Decimal, InvalidOperation
-from typing import Any, Mapping
+from typing import Any, Callable, Iterable, Mapping, NamedTuple
 
 from gnc_sim.authority import ANY_SENDER   # the commander value 'any sender' (no ROS import)
 
@@ -304,6 +304,15 @@ def due_participants(t_ns: int, start_ns: int, periods: Mapping[str, int]) -> li
                   if is_due(t_ns, period, first=t_ns == start_ns))
 
 
+class ParkedNote(NamedTuple):
+    """A participant's newest ``TickParked``: the tick it parked, the stamp of the input it waits
+    for [ns] and the topics it waits on (resolved names; empty: not said)."""
+
+    tick_ns: int
+    input_ns: int
+    topics: tuple[str, ...] = ()
+
+
 def _quoted(names: list[str]) -> str:
     return ', '.join(f"'{n}'" for n in names)
 
@@ -327,25 +336,38 @@ def describe_timeout(waiting: list[str], t_ns: int, timeout_s: float,
 
 
 def late_participants(waiting: set[str] | list[str], t_ns: int,
-                      parked: Mapping[str, tuple[int, int]]) -> tuple[list[str], dict[str, int]]:
+                      parked: Mapping[str, ParkedNote],
+                      producers: Callable[[str], Iterable[str] | None] | None = None,
+                      ) -> tuple[list[str], dict[str, int]]:
     """Who is actually late at the tick ``t_ns``: (late, excused), from the overdue ``waiting``.
 
-    ``parked``: participant -> (tick, input stamp) of its last parked note (``TickParked``): it
-    received that tick and waits for an input stamped so. A participant parked at this tick on an
-    input of this tick waits for the work of another participant due at it: it is excused if
-    someone overdue is not excused (the late one, whose data it waits for). A participant not
-    parked (busy, stopped, crashed, or the tick never reached it) is late, and so is one parked
-    on an input of an earlier tick: every participant has finished that tick, so the input was
-    sent (it is not being processed). When every overdue participant is excused (a cycle, or a
-    node stuck after its input came) all of them are named: nobody is singled out on a guess.
+    ``parked``: participant -> its last parked note (``TickParked``): it received that tick and
+    waits for an input stamped so, on the topics it names. A participant parked at this tick on an
+    input of this tick waits for the work of another participant due at it, and is excused while
+    that work is not done: while a participant publishing one of its topics (``producers(topic)``:
+    the participants that publish it, None or empty when unknown) is itself overdue, or, when no
+    producer is known, while someone overdue is not excused. One whose producers have all finished
+    the tick is late: its input was sent and it is not processing it (stopped after parking).
+    A participant not parked (busy, stopped, crashed, or the tick never reached it) is late, and
+    so is one parked on an input of an earlier tick: every participant has finished that tick, so
+    the input was sent. When every overdue participant is excused (a cycle, or a node stuck after
+    its input came with no producer known) all of them are named: nobody is singled out on a guess.
     """
+    overdue = set(waiting)
     late, excused = [], {}
-    for name in sorted(waiting):
+    for name in sorted(overdue):
         note = parked.get(name)
-        if note is not None and note[0] == t_ns and note[1] >= t_ns:
-            excused[name] = note[1]
-        else:
+        if note is None or note.tick_ns != t_ns or note.input_ns < t_ns:
             late.append(name)
+            continue
+        known = set()
+        for topic in note.topics if producers is not None else ():
+            known.update(producers(topic) or ())
+        known.discard(name)
+        if known and not known & overdue:
+            late.append(name)        # what it waits for was published: it is stuck itself
+        else:
+            excused[name] = note.input_ns
     if not late:
         return sorted(excused), {}
     return late, excused
@@ -366,8 +388,8 @@ class ClockCore:
         self.finished = False
         self.error = ''
         self.waiting: set[str] = set()
-        # lockstep: participant -> (tick, input stamp) of its newest parked note (TickParked)
-        self.parked: dict[str, tuple[int, int]] = {}
+        # lockstep: participant -> its newest parked note (TickParked)
+        self.parked: dict[str, ParkedNote] = {}
         self.late: list[str] = []    # once timed out: the participants named as late
         # lockstep: sim time [ns] of the next tick each participant must be waited for (from its
         # last acknowledgement's next_due; every participant is due at tick 0)
@@ -537,11 +559,14 @@ class ClockCore:
         self.resends += 1
         return True
 
-    def check_timeout(self, now_s: float) -> str | None:
+    def check_timeout(self, now_s: float,
+                      producers: Callable[[str], Iterable[str] | None] | None = None) -> str | None:
         """Lockstep: the error (and the run ends) once a participant is overdue, else None.
 
         Tick 0 gets ``startup_timeout_s`` (participants may still be starting); every later tick
-        ``ack_timeout_s``.
+        ``ack_timeout_s``. ``producers(topic)``: the participants publishing a topic a parked
+        participant waits on (the node asks the graph), to name the late one
+        (:func:`late_participants`); asked only when the tick has timed out.
         """
         if self.ended or not self.waiting or self.sent_at_s is None:
             return None
@@ -549,19 +574,21 @@ class ClockCore:
             self.config.ack_timeout_s
         if now_s - self.sent_at_s <= limit:
             return None
-        self.late, excused = late_participants(self.waiting, self.last_ns, self.parked)
+        self.late, excused = late_participants(self.waiting, self.last_ns, self.parked, producers)
         self.error = describe_timeout(self.late, self.last_ns, limit, excused)
         return self.error
 
-    def note_parked(self, participant: str, t_ns: int, input_ns: int) -> bool:
+    def note_parked(self, participant: str, t_ns: int, input_ns: int,
+                    topics: Iterable[str] = ()) -> bool:
         """A participant says it received the tick ``t_ns`` and is parked waiting for an input
-        stamped ``input_ns``; False (ignored) for a name not declared or a tick not published."""
+        stamped ``input_ns`` on ``topics`` (resolved names; empty: not said); False (ignored) for
+        a name not declared or a tick not published. A newer note of the same tick replaces it."""
         last = self.last_ns
         if participant not in self.config.participants or last is None or t_ns > last:
             return False
         previous = self.parked.get(participant)
         if previous is None or previous[0] <= t_ns:
-            self.parked[participant] = (t_ns, input_ns)
+            self.parked[participant] = ParkedNote(t_ns, input_ns, tuple(topics))
         return True
 
     # -- pause, resume, step ----------------------------------------------------------------

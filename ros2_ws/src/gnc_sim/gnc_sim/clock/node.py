@@ -242,7 +242,16 @@ class SimClock(Node):
     def _on_parked(self, msg) -> None:
         """A participant parked a tick waiting for an input (names the right culprit)."""
         self.core.note_parked(msg.participant, lockstep.stamp_to_ns(msg.stamp),
-                              lockstep.stamp_to_ns(msg.input_stamp))
+                              lockstep.stamp_to_ns(msg.input_stamp), msg.input_topics)
+
+    def _producers_of(self, topic: str) -> list[str]:
+        """The participants whose node publishes ``topic`` now (the graph; a participant whose
+        sender is '*' cannot be told and is left out), for the timeout's culprit."""
+        nodes = [f"{e.node_namespace.rstrip('/')}/{e.node_name}"
+                 for e in self.get_publishers_info_by_topic(topic)]
+        return [p for p in self.config.participants
+                if (sender := self.config.ack_sender(p)) != authority.ANY_SENDER
+                and any(authority.matches(n, sender) for n in nodes)]
 
     def _odd_ack(self, result: str, msg) -> None:
         t_ns = lockstep.stamp_to_ns(msg.stamp)
@@ -269,7 +278,7 @@ class SimClock(Node):
             self._maybe_exit(now_s)
             return
         if self.config.lockstep:
-            error = self.core.check_timeout(now_s)
+            error = self.core.check_timeout(now_s, self._producers_of)
             if error:
                 self.get_logger().error(error)
                 self._end(lockstep.EXIT_ACK_TIMEOUT)

@@ -65,7 +65,7 @@ class DemoController(Node):
         self._command_pub = self.create_publisher(DipoleCommand, COMMAND_TOPIC,
                                                   lockstep.DATA_QOS)
         self.create_subscription(AttitudeState, STATE_TOPIC, self._on_state, lockstep.DATA_QOS)
-        self.participant = lockstep.LockstepParticipant(self, self._on_tick)
+        self.participant = lockstep.LockstepParticipant(self, self._on_tick, inputs=[STATE_TOPIC])
 
     def _apply_params(self, params: dynamics.ControllerParams, _changes, _t_ns: int) -> None:
         self.params = params

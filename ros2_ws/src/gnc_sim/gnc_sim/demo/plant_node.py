@@ -96,7 +96,7 @@ class DemoPlant(Node):
         """Step to the parked tick if its command (stamped at the state's time) is here."""
         dipole = self._commands.pop(self.plant.t_ns, None)
         if dipole is None:
-            self.participant.parked_on(self.plant.t_ns)   # the command of the previous tick
+            self.participant.parked_on(self.plant.t_ns, [COMMAND_TOPIC])   # the command of the previous tick
             return False
         self._step(dipole)
         return True
