@@ -222,6 +222,13 @@ def test_pause_step_and_resume(tmp_path, ros_env, probe_factory):
                             *clock_args(4.0, 'plant,controller', 'start_paused:=true'))
         probe.spin_until(lambda: probe.status is not None, 20.0, 'the first ClockStatus')
         assert probe.status.paused and probe.status.ticks == 0
+        # started with use_sim_time:=true like every node, the clock keeps its own wall time: it
+        # publishes /clock and does not subscribe to it (a callback per tick for nothing)
+        topics = lambda get: {name for name, _ in get('sim_clock', '/')}   # noqa: E731
+        probe.spin_until(lambda: '/clock' in topics(probe.node.get_publisher_names_and_types_by_node),
+                         10.0, "the clock's publishers in the graph")
+        assert '/clock' not in topics(probe.node.get_subscriber_names_and_types_by_node)
+        assert '/clock/ack' in topics(probe.node.get_subscriber_names_and_types_by_node)
         probe.spin_for(0.3)
         assert probe.states == {}                                  # paused: no tick 0 yet
 

@@ -96,8 +96,8 @@ class SimClock(Node):
 
     def __init__(self, **kwargs) -> None:
         super().__init__(self.DEFAULT_NAME, **kwargs)
+        self._own_time_source()     # (before any declaration: that installs the read-only guard)
         self.config = declare_parameters(self)
-        self._own_time_source()
         self.core = core.ClockCore(self.config)
         self._exit_code: int | None = None
         self._exit_deadline = 0.0
@@ -115,7 +115,9 @@ class SimClock(Node):
     def _own_time_source(self) -> None:
         """The clock is the source of sim time: it runs on wall time whatever use_sim_time says.
 
-        (With use_sim_time it would subscribe to its own /clock: one wasted callback per tick.)
+        (With use_sim_time it would subscribe to its own /clock: one wasted callback per tick.
+        Called before the first ``lockstep.declare``, whose guard refuses setting a declared
+        parameter that is not live: use_sim_time is declared by rclpy with the node.)
         """
         if self.get_parameter('use_sim_time').value:
             self.set_parameters([Parameter('use_sim_time', Parameter.Type.BOOL, False)])
