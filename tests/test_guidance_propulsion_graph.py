@@ -73,6 +73,8 @@ def test_guidance_commands_what_the_weak_servicer_flies_and_a_wrong_model_is_ref
     assert abs(_norm(applied[0], 'delta_v_eci_mps') - dv) < 1e-9 * dv   # flown as commanded
     status = rows(tmp_path / 'same' / 'guidance__status.csv')[0]
     assert 'held to the bound 42.3729 m/s' in status['message'], status['message']
+    guidance = results['health']['guidance']
+    assert guidance['counts']['bounded'] == 1 and 'bounded' not in guidance['warnings'], guidance
     assert 'rejected' not in (tmp_path / 'same' / 'logs' / 'orbit_plant.log').read_text()
 
     results = run(path, tmp_path / 'believes', ros_env, f'orbit_plant.servicer.thrust_n={WEAK_N}')

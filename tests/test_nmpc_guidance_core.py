@@ -189,6 +189,7 @@ def test_the_bound_the_old_u_max_let_through_is_refused_by_the_plant_the_onboard
             else:
                 assert norm == pytest.approx(most, rel=1e-12), how      # held to the thrust bound, not below
                 assert 'held to the bound 847.458 m/s' in d.message and 'thrust 847.458 m/s' in d.message, d.message
+                assert d.bounded
                 plant.schedule('servicer', start_ns, d.burn_duration, d.delta_v)
                 assert len(plant.burns) == 1
 
@@ -206,6 +207,7 @@ def test_each_impulse_is_bounded_by_the_propellant_left_after_the_burns_commande
         first = plan.fallback(plan.decision_time(1), 'no state')
         plant.schedule('servicer', round(first.burn_start * 1e9), first.burn_duration, first.delta_v)
         assert np.array_equal(first.delta_v, reference.impulses.delta_v[0]) and first.message == 'no state'
+        assert not first.bounded
         second = plan.fallback(plan.decision_time(2), 'no state')
         plant.step_to(round(plan.decision_time(2) * 1e9))          # burn 1 flown
         left = capacity - np.linalg.norm(first.delta_v)
@@ -215,7 +217,7 @@ def test_each_impulse_is_bounded_by_the_propellant_left_after_the_burns_commande
                 plant.schedule('servicer', round(second.burn_start * 1e9), second.burn_duration, second.delta_v)
         else:
             assert np.linalg.norm(second.delta_v) == pytest.approx(left, rel=1e-9)
-            assert 'propellant left 101.749 m/s' in second.message, second.message
+            assert 'propellant left 101.749 m/s' in second.message and second.bounded, second.message
             plant.schedule('servicer', round(second.burn_start * 1e9), second.burn_duration, second.delta_v)
             assert plan.impulse_bound() == pytest.approx(0.0, abs=1e-9)
 

@@ -142,6 +142,7 @@ def test_the_hold_burns_are_bounded_by_the_propellant_left_after_every_burn_comm
     hold = guidance.decide(t_ns, servicer, target)
     assert hold.kind == mission.KIND_HOLD and np.linalg.norm(hold.delta_v) == pytest.approx(0.01, rel=1e-6)
     assert 'held to the bound 0.01 m/s' in hold.message and 'propellant left 0.01 m/s' in hold.message, hold.message
+    assert hold.bounded and not decision.bounded
     assert guidance.commanded_delta_v() == pytest.approx(total + 0.01, rel=1e-9)
     t_ns = _ticks_of(guidance.due_ns, t_ns + NS, 30000 * NS)
     assert np.linalg.norm(guidance.decide(t_ns, servicer, target).delta_v) == pytest.approx(0.0, abs=1e-9)

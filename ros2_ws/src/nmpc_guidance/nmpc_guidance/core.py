@@ -160,7 +160,8 @@ class Decision:
     (NaN if none); solve_wall_time [s]; generations; t_final [s]: the planned t_N after this
     decision; fallback: True when delta_v is the reference impulse because no solve could be used;
     message: why (empty if healthy); solution: the HorizonSolution (None for match/fallback);
-    feedback_time [s]: stamp of the states used (NaN for a fallback without state).
+    feedback_time [s]: stamp of the states used (NaN for a fallback without state); bounded: True
+    when |delta_v| is held to GuidanceConfig.impulse_bound (the message says which limit).
     """
 
     index: int
@@ -177,6 +178,7 @@ class Decision:
     message: str = ''
     solution: nmpc.HorizonSolution | None = None
     feedback_time: float = math.nan
+    bounded: bool = False
 
 
 class GuidancePlan:
@@ -301,6 +303,7 @@ class GuidancePlan:
         """Record a decision (its message says if its impulse is held to the bound)."""
         note = self.config.bound_note(decision.delta_v, self.total_delta_v())
         if note:
+            decision.bounded = True
             decision.message = f'{decision.message}; {note}' if decision.message else f'impulse {decision.index}: {note}'
         self.decisions.append(decision)
 

@@ -189,7 +189,8 @@ class MissionGuidance:
         return core.Decision(index=index, kind=KIND_HOLD, burn_start=t_s, burn_duration=cfg.burn_duration,
                              delta_v=correction.delta_v, cost=math.nan, predicted_miss=correction.predicted_miss,
                              solve_wall_time=time.perf_counter() - start, generations=0,
-                             t_final=self.plan.t_final + self.epoch_ns / NS_PER_S, message=outside, feedback_time=t_s)
+                             t_final=self.plan.t_final + self.epoch_ns / NS_PER_S, message=outside, feedback_time=t_s,
+                             bounded=bool(note))
 
     def commanded_delta_v(self) -> float:
         """Sum of |dv| [m/s] of every burn commanded so far (the plan's and the holds'): what the

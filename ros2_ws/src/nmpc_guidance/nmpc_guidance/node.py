@@ -376,8 +376,11 @@ class NmpcGuidanceNode(Node):
         for role, name in names.items():
             self.create_subscription(OrbitState, STATE_TOPIC.format(name),
                                      lambda msg, r=role: self._on_state(msg, r), lockstep.DATA_QOS)
-        self.health = health.Health(self, kinds=('rejected_state', 'wrong_frame', 'wrong_sender',
-                                                 'fallback'))
+        # an impulse held to the propulsion bound is designed behaviour (as the detumble law's
+        # saturation): counted and reported, not a warning
+        self.health = health.Health(self, informational=('bounded',),
+                                    kinds=('rejected_state', 'wrong_frame', 'wrong_sender',
+                                           'fallback', 'bounded'))
         phase_sender = declare_phase_sender(self)
         if self.online:
             self.phase_authority = authority.AuthorizedSubscription(
@@ -507,6 +510,8 @@ class NmpcGuidanceNode(Node):
     def _log(self, decision: core.Decision) -> None:
         if decision.fallback:
             self.health.count('fallback')
+        if decision.bounded:
+            self.health.count('bounded')
         if decision.kind == mission.KIND_DESIGN:
             if decision.fallback:
                 self.get_logger().error(f'mission failed: {decision.message}')
