@@ -41,7 +41,9 @@ def scenario(tmp_path: Path, name: str, **head) -> Path:
 def runs(tmp_path_factory):
     """Two runs of the same scenario and seed (one process per node), then the results."""
     base = tmp_path_factory.mktemp('bags')
-    path = scenario(base, 'twice')
+    # /diagnostics recorded to CSV too: several nodes publish it at one sim time (their final
+    # counts), in an arrival order that is the machine's
+    path = scenario(base, 'twice', record=[*DATA, '/diagnostics'])
     done = [run_scenario(path, out=base / f'run{i}', progress=False) for i in (1, 2)]
     for result in done:
         assert result.ok, result.results.get('failure')
@@ -196,6 +198,16 @@ def test_two_runs_give_identical_message_data(runs):
     final = [m[1:3] for m in first if m[0] == '/diagnostics']
     assert len({log_ns for log_ns, _ in final}) == 1 and final == sorted(final)
     assert sorted(m[:3] for m in first) == sorted(m[:3] for m in second)
+    # and the CSV in the same order as the bag: byte-identical from run to run
+    csvs = [r.run_dir / 'diagnostics.csv' for r in runs]
+    assert csvs[0].read_bytes() == csvs[1].read_bytes()
+    from diagnostic_msgs.msg import DiagnosticArray
+    from rclpy.serialization import deserialize_message
+    rows = read_csv(csvs[0])
+    bagged = [deserialize_message(m[2], DiagnosticArray) for m in first if m[0] == '/diagnostics']
+    assert len(rows) == len(bagged) == 3
+    assert [r['status.0.name'] for r in rows] == [m.status[0].name for m in bagged]
+    assert [r['status.0.message'] for r in rows] == [m.status[0].message for m in bagged]
     assert (runs[0].run_dir / 'bag' / 'metadata.yaml').read_bytes() == \
         (runs[1].run_dir / 'bag' / 'metadata.yaml').read_bytes()
 

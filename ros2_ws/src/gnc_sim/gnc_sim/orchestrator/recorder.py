@@ -30,9 +30,10 @@ MAIN_BAG, WALL_BAG = 'bag', 'wall'     # the reproducible bag (<run>/bag), the w
 CLOCK_TOPIC = '/clock'
 # Topics several nodes publish on at the same sim time (each node's /diagnostics counts at the last
 # tick, parameter changes of several nodes at one tick): their arrival order is the machine's, so
-# the reproducible bag writes the messages of one log time in the order of their CDR bytes (each
-# names its node). They are held until a later log time arrives or the bag closes; a periodic
-# flush leaves them held, so a recorder killed outright loses at most that one tick of them.
+# the reproducible bag and the CSV write the messages of one log time in the order of their CDR
+# bytes (each names its node). They are held until a later log time arrives or the recording
+# closes; a periodic flush leaves them held, so a recorder killed outright loses at most that one
+# tick of them.
 SEVERAL_PUBLISHERS = frozenset({'/diagnostics', '/parameter_changes'})
 # Topics of the graph whose messages depend on wall timing, so they go to the wall bag: the
 # clock's periodic status, the acknowledgements (repeated when a tick is resent) and parked
@@ -100,9 +101,11 @@ class Route:
     stamped: bool
     late: bool = False
     last_ns: int | None = None
-    # SEVERAL_PUBLISHERS topics: the messages of log time held_ns, not yet in the bag
+    # SEVERAL_PUBLISHERS topics: the messages of log time held_ns, not yet in the bag or the CSV
     held: list[bytes] = field(default_factory=list)
     held_ns: int | None = None
+    # write(log ns, bytes): to the bag channel and the CSV (set by Recorder._on_message)
+    write: Callable[[int, bytes], None] | None = None
 
 
 class Recorder:
@@ -323,14 +326,21 @@ class Recorder:
         from rclpy.serialization import deserialize_message
         flatten = msgconv.flattener(route.msg_type) if route.sink is not None else None
 
-        def record(data: bytes) -> int:
-            log_ns = bag_mod.stamp_ns(data) if route.stamped else None
-            if log_ns is None:          # no leading stamp: the sim time at reception
-                log_ns = self.last_tick_ns or 0
+        def write(log_ns: int, data: bytes) -> None:
             if route.channel is not None:
                 self._to_bag(route, log_ns, data)
             if route.sink is not None:
                 route.sink.write(flatten(deserialize_message(data, route.msg_type)))
+        route.write = write
+
+        def record(data: bytes) -> int:
+            log_ns = bag_mod.stamp_ns(data) if route.stamped else None
+            if log_ns is None:          # no leading stamp: the sim time at reception
+                log_ns = self.last_tick_ns or 0
+            if route.topic in SEVERAL_PUBLISHERS:
+                self._hold(route, log_ns, data)
+            else:
+                write(log_ns, data)
             self.last_message_monotonic = time.monotonic()
             return log_ns
 
@@ -353,9 +363,11 @@ class Recorder:
             wall.write(channel, log_ns, data)
             return
         route.last_ns = log_ns
-        if route.topic not in SEVERAL_PUBLISHERS:
-            self.bags[route.bag].write(route.channel, log_ns, data)
-            return
+        self.bags[route.bag].write(route.channel, log_ns, data)
+
+    def _hold(self, route: Route, log_ns: int, data: bytes) -> None:
+        """A message of a SEVERAL_PUBLISHERS topic: held with the others of its log time, which
+        are written once a later log time arrives."""
         if route.held_ns is not None and log_ns != route.held_ns:
             self._release(route)
         route.held_ns = log_ns
@@ -364,7 +376,7 @@ class Recorder:
     def _release(self, route: Route) -> None:
         """Write the held messages of one log time in the order of their bytes (SEVERAL_PUBLISHERS)."""
         for data in sorted(route.held):
-            self.bags[route.bag].write(route.channel, route.held_ns, data)
+            route.write(route.held_ns, data)
         route.held.clear()
         route.held_ns = None
 
@@ -392,9 +404,9 @@ class Recorder:
                 self._release(route)
 
     def close(self) -> None:
+        self.release_held()
         for sink in self.sinks.values():
             sink.close()
-        self.release_held()
         for bag in self.bags.values():
             bag.close()
         self.node.destroy_node()
