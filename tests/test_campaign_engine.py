@@ -42,14 +42,33 @@ def _job(tmp_path: Path, name: str, deaths: int) -> dict:
 @pytest.fixture(scope='module')
 def client():
     import dask
-    from distributed import Client, LocalCluster
+    from distributed import Client
     with dask.config.set({'distributed.scheduler.allowed-failures': 0}):
-        cluster = LocalCluster(n_workers=1, threads_per_worker=1, processes=True,
-                               dashboard_address=None, silence_logs=50)
+        cluster = engine.local_cluster(1)
         dask_client = Client(cluster)
     yield dask_client
     dask_client.close()
     cluster.close()
+
+
+def test_the_embedded_cluster_needs_no_fixed_port(client):
+    """Port 8787 taken (another campaign, a dashboard): the scheduler's HTTP routes go to a free
+    port of the loopback, with no "already in use" warning."""
+    import socket
+    import warnings
+    with socket.socket() as taken:
+        try:
+            taken.bind(('127.0.0.1', 8787))
+        except OSError:
+            pass                       # already taken by someone else: the same situation
+        taken.listen()
+        with warnings.catch_warnings(record=True) as caught:
+            warnings.simplefilter('always')
+            cluster = engine.local_cluster(1)
+            port = cluster.scheduler.http_server.port
+            cluster.close()
+    assert port != 8787 and not [w for w in caught if 'already in use' in str(w.message)], \
+        [str(w.message) for w in caught]
 
 
 def _drive(client, jobs: list[dict], retries: int) -> tuple[dict[str, dict], str]:

@@ -152,10 +152,15 @@ def _collect(future) -> dict | str:
 
 
 def local_cluster(workers: int):
-    """An embedded LocalCluster: ``workers`` processes of one thread each, no dashboard."""
+    """An embedded LocalCluster: ``workers`` processes of one thread each, no dashboard.
+
+    The scheduler serves its HTTP routes (health, metrics) even without a dashboard, by default
+    on port 8787; on a free port of the loopback instead, so that two campaigns at once (or a
+    Dask dashboard already open) do not meet there ("Port 8787 is already in use")."""
     from distributed import LocalCluster
     return LocalCluster(n_workers=workers, threads_per_worker=1, processes=True,
-                        dashboard_address=None, silence_logs=logging.ERROR)
+                        dashboard_address=None, silence_logs=logging.ERROR,
+                        scheduler_kwargs={'dashboard_address': '127.0.0.1:0'})
 
 
 def client_for(workers: int | None, scheduler: str | None):
