@@ -54,9 +54,10 @@ def orchestrate(args, env, timeout=120.0):
 @pytest.fixture
 def fast_env(tmp_path, ros_env, monkeypatch):
     """ros_env with the orchestrator's Fast DDS discovery profile (start-up ~1 s, not ~4 s), here too."""
-    from gnc_sim.orchestrator.rundir import FASTDDS_PROFILE, PROFILES_ENV
+    from gnc_sim.fastdds_profile import profile_xml
+    from gnc_sim.orchestrator.rundir import PROFILES_ENV
     profile = tmp_path / 'fastdds.xml'
-    profile.write_text(FASTDDS_PROFILE)
+    profile.write_text(profile_xml(()))
     monkeypatch.setenv(PROFILES_ENV, str(profile))
     return dict(ros_env, **{PROFILES_ENV: str(profile)})
 

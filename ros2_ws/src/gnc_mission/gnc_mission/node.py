@@ -70,6 +70,12 @@ def declare_parameters(node) -> tuple[float, float]:
     return manager_config(node)
 
 
+def delivered_topics(_config) -> list[str]:
+    """The topics this node publishes with ``lockstep.publish_delivered``, for the run's Fast DDS
+    profile (gnc_sim.orchestrator.scenario.delivered_topics)."""
+    return [PHASE_TOPIC]
+
+
 class MissionManager(Node):
     """Publishes the mission phase; decides detumble -> rendezvous on the tick it happens."""
 

@@ -244,8 +244,9 @@ def publish_delivered(node: Node, publisher, msg, what: str) -> bool:
     across processes nothing else orders against /clock. False (logged as an error naming
     ``what``) if that took longer than DELIVERY_TIMEOUT_S of wall time. It costs wall time: the
     readers acknowledge at the writer's next heartbeat, ~3 s with Fast DDS's default period;
-    env.sh's profile (tools/fastdds-discovery.xml) sets 10 ms, which makes it ~10 ms (measured),
-    so it is for rare messages (the phase changes, guidance's impulse commands)."""
+    the run's profile (gnc_sim.fastdds_profile) sets 10 ms on the topics node modules name in
+    ``delivered_topics(config)``, which makes it ~10 ms (measured), so it is for rare messages
+    (the phase changes, guidance's impulse commands)."""
     from rclpy.duration import Duration
     publisher.publish(msg)
     if publisher.wait_for_all_acked(Duration(seconds=DELIVERY_TIMEOUT_S)):

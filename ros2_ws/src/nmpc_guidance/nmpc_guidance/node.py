@@ -312,6 +312,13 @@ def declare_parameters(node) -> tuple:
     return node_parameters(node)
 
 
+def delivered_topics(parameters: tuple) -> list[str]:
+    """The topics this node publishes with ``lockstep.publish_delivered`` (from ``declare_parameters``'s
+    result), for the run's Fast DDS profile (gnc_sim.orchestrator.scenario.delivered_topics)."""
+    *_, names = parameters
+    return [COMMAND_TOPIC.format(names['servicer'])]
+
+
 def onboard_models(parameters: tuple) -> dict:
     """The onboard models this node flies by (from ``declare_parameters``'s result), for ``check``'s
     comparison with the plant's truth (gnc_sim.orchestrator.scenario): ``{'propulsion/<servicer>': Propulsion}``."""

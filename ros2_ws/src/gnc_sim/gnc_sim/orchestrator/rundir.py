@@ -8,7 +8,7 @@ Layout (docs/results.md)::
     <run>/<topic>.csv           one per recorded topic ('/demo/x' -> demo__x.csv)
     <run>/logs/<node>.log       each node's stdout and stderr
     <run>/logs/ros/             ROS_LOG_DIR of every node
-    <run>/fastdds.xml           Fast DDS discovery profile of the run (unless one is set already)
+    <run>/fastdds.xml           Fast DDS profile of the run (gnc_sim.fastdds_profile; unless the user set one)
     <run>/run.env               the run's ROS environment (domain, discovery), written at the start
                                 (``source env.sh <run>`` gives a shell on the running graph)
 """
@@ -19,31 +19,23 @@ import datetime as dt
 import os
 from pathlib import Path
 
+from gnc_sim import fastdds_profile
+
 from .scenario import RECORDER_NAME, Scenario, dump_yaml, load_yaml
 
 
 PROFILES_ENV = 'FASTRTPS_DEFAULT_PROFILES_FILE'
-# Fast DDS's participant announcements are best effort: 5 at 100 ms, then one every 3 s. A node
-# whose first announcements were missed (a loaded machine) was found about 3 s late in 3 of 5
-# runs here; 20 initial announcements and one a second brought start-up to about 1 s every time.
-FASTDDS_PROFILE = """<?xml version="1.0" encoding="UTF-8" ?>
-<!-- Written by the gnc orchestrator: faster, more robust discovery on one host. -->
-<profiles xmlns="http://www.eprosima.com/XMLSchemas/fastRTPS_Profiles">
-  <participant profile_name="gnc_run" is_default_profile="true">
-    <rtps>
-      <builtin>
-        <discovery_config>
-          <leaseAnnouncement><sec>1</sec></leaseAnnouncement>
-          <initialAnnouncements>
-            <count>20</count>
-            <period><nanosec>100000000</nanosec></period>
-          </initialAnnouncements>
-        </discovery_config>
-      </builtin>
-    </rtps>
-  </participant>
-</profiles>
-"""
+WORKSPACE_PROFILE = Path('tools') / 'fastdds-discovery.xml'   # under $GNC_ROOT: what env.sh exports
+
+
+def users_own_profile() -> str | None:
+    """The Fast DDS profile file set in the environment, if it is not the workspace's own (env.sh's
+    default, which the run's profile replaces): a user's profile is left in force."""
+    value = os.environ.get(PROFILES_ENV)
+    root = os.environ.get('GNC_ROOT')
+    if not value or (root and Path(value).resolve() == (Path(root) / WORKSPACE_PROFILE).resolve()):
+        return None
+    return value
 
 
 class RunDirError(ValueError):
@@ -81,8 +73,8 @@ def create(scenario: Scenario, out: Path) -> dict[str, Path]:
     (out / 'logs' / 'ros').mkdir(parents=True, exist_ok=True)
     header = f'# Scenario {scenario.name!r} as run, from {scenario.path}\n'
     (out / 'scenario.yaml').write_text(header + dump_yaml(scenario.document, sort_keys=False))
-    if not os.environ.get(PROFILES_ENV):
-        (out / 'fastdds.xml').write_text(FASTDDS_PROFILE)
+    if users_own_profile() is None:      # the profile with this scenario's delivered topics
+        (out / 'fastdds.xml').write_text(fastdds_profile.profile_xml(scenario.delivered_topics))
     files = {}
     for name in [n.name for n in scenario.nodes] + [RECORDER_NAME]:
         path = params_path(out, name)

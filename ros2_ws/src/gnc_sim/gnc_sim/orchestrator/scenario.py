@@ -201,6 +201,8 @@ class Scenario:
     bag: str = 'all'
     recorder_declared: frozenset[str] | None = None
     warnings: tuple[str, ...] = ()       # what check and the run report but do not refuse (model_warnings)
+    # topics whose writers a node waits on (wait_for_all_acked): fast heartbeat (delivered_topics)
+    delivered_topics: tuple[str, ...] = ()
 
     def node(self, name: str) -> NodeSpec:
         return next(n for n in self.nodes if n.name == name)
@@ -418,6 +420,7 @@ def validate(document: Any, name: str, path: Path, seed: int | None = None,
     nodes, recorder_declared, configs = _check_node_parameters(document, nodes, sections, effective_seed,
                                                                set_by or {})
     warnings = model_warnings(nodes, configs)
+    delivered = delivered_topics(nodes, configs)
     clock = _clock_spec(nodes, sections)
     record = _record_entries(head.get('record', []))
     bag = _bag_mode(head.get('bag', 'all'))
@@ -432,7 +435,7 @@ def validate(document: Any, name: str, path: Path, seed: int | None = None,
                     figures=figures, seed=effective_seed, clock=clock, summary=summary,
                     recorder_params=sections.get(RECORDER_NAME, {}), startup_timeout_s=startup,
                     stall_timeout_s=stall, document=as_run, bag=bag,
-                    recorder_declared=recorder_declared, warnings=warnings)
+                    recorder_declared=recorder_declared, warnings=warnings, delivered_topics=delivered)
 
 
 def _type_name(value: Any) -> str:
@@ -673,6 +676,24 @@ def model_warnings(nodes: tuple[NodeSpec, ...], configs: dict[str, Any]) -> tupl
             warnings.append(f"{name}'s onboard model {key} differs from {owner}'s: {_difference(value, truth)} "
                             '(a deliberate study? else give both one YAML anchor)')
     return tuple(warnings)
+
+
+def delivered_topics(nodes: tuple[NodeSpec, ...], configs: dict[str, Any]) -> tuple[str, ...]:
+    """The topics whose delivery a node of the graph waits for (``wait_for_all_acked``), sorted.
+
+    A node module may define ``delivered_topics(config)`` (from its ``declare_parameters``
+    result): the fully qualified topics it publishes with ``gnc_sim.lockstep.publish_delivered``
+    (the mission manager's phase, guidance's commands to its servicer). The run's Fast DDS profile
+    gives their writers a fast heartbeat (gnc_sim.fastdds_profile), whatever the spacecraft's name."""
+    topics = set()
+    for node in nodes:
+        if node.name not in configs:
+            continue
+        function = node_function(node.package, node.executable, 'delivered_topics',
+                                 f'{RESERVED_KEY}.nodes.{node.name}')
+        if function is not None:
+            topics.update(function(configs[node.name]))
+    return tuple(sorted(topics))
 
 
 def _difference(onboard: Any, truth: Any) -> str:
