@@ -13,14 +13,16 @@ class TestProcessNode:
 
     __test__ = False   # a helper, not a test class (its name starts with "Test")
 
-    def __init__(self, domain_id: int, name: str) -> None:
+    def __init__(self, domain_id: int, name: str, sim_time: bool = False) -> None:
         import rclpy
         from rclpy.context import Context
         from rclpy.executors import SingleThreadedExecutor
         from rclpy.node import Node
+        from rclpy.parameter import Parameter
         self.context = Context()
         rclpy.init(context=self.context, domain_id=domain_id)
-        self.node = Node(name, context=self.context)
+        overrides = [Parameter('use_sim_time', Parameter.Type.BOOL, True)] if sim_time else []
+        self.node = Node(name, context=self.context, parameter_overrides=overrides)
         self.executor = SingleThreadedExecutor(context=self.context)
         self.executor.add_node(self.node)
 

@@ -43,15 +43,16 @@ class Processes(NodeProcesses):
 class Probe(TestProcessNode):
     """This process's node in the graph (named ``recorder``): states and statuses in, services out."""
 
-    def __init__(self, domain_id: int, participant: bool = False) -> None:
+    def __init__(self, domain_id: int, participant: bool = False, sim_time: bool = False) -> None:
         from gnc_msgs.msg import AttitudeState, ClockStatus
         from gnc_msgs.srv import StepClock
         from rosgraph_msgs.msg import Clock
         from std_srvs.srv import Trigger
 
         from gnc_sim import lockstep
-        super().__init__(domain_id, 'recorder')
+        super().__init__(domain_id, 'recorder', sim_time)
         self.states: dict[int, tuple] = {}
+        self.clock_at_tick: list[tuple[int, int]] = []   # (tick, the node's ROS clock then) [ns]
         self.status = None
         self.ticks: list[tuple[int, float]] = []
         self.node.create_subscription(AttitudeState, '/demo/attitude_state', self._on_state,
@@ -73,6 +74,7 @@ class Probe(TestProcessNode):
             self.participant.ack(t)
 
     def _on_tick(self, t_ns: int) -> bool:
+        self.clock_at_tick.append((t_ns, self.node.get_clock().now().nanoseconds))
         return t_ns in self.states      # the recorder acks a tick once it has its state
 
     def _on_status(self, msg) -> None:
@@ -210,6 +212,33 @@ def test_a_plant_stopped_longer_than_the_timeout_is_named_not_the_controller_wai
         log = procs.log('sim_clock')
         assert 'Traceback' not in log and log.rstrip().splitlines()[-1].endswith(
             f'exiting with code 3: {probe.status.error}')
+
+
+def test_a_participant_on_sim_time_has_one_clock_reader_and_its_ros_clock_is_the_tick(tmp_path, ros_env,
+                                                                                      ros_domain):
+    """rclpy's TimeSource would keep a second, best-effort /clock reader in every use_sim_time node;
+    the participant feeds it every tick instead (lockstep._take_over_time_source)."""
+    from collections import Counter
+    from rclpy.qos import ReliabilityPolicy
+    probe = Probe(ros_domain.domain_id, participant=True, sim_time=True)
+    try:
+        with Processes(tmp_path, ros_env) as procs:
+            procs.start('plant', 'demo_plant', *PLANT_ARGS)
+            procs.start('controller', 'demo_controller', *CONTROLLER_ARGS)
+            clock = procs.start('sim_clock', 'sim_clock', *clock_args(2.0, 'plant,controller,recorder'))
+            readers = lambda: probe.node.get_subscriptions_info_by_topic('/clock')   # noqa: E731
+            probe.spin_until(lambda: {'plant', 'controller'} <= {r.node_name for r in readers()}, 20.0,
+                             'the /clock readers of the plant and the controller')
+            probe.spin_for(1.0)       # (a second reader would have been discovered with the first)
+            # (the probe 'recorder' has its own reader of every tick beside its participant's)
+            assert Counter(r.node_name for r in readers()) == {'plant': 1, 'controller': 1, 'recorder': 2}
+            assert all(r.qos_profile.reliability == ReliabilityPolicy.RELIABLE for r in readers())
+            probe.spin_until(lambda: clock.poll() is not None, 60.0, 'the clock to finish')
+            assert clock.returncode == 0, procs.log('sim_clock')
+    finally:
+        probe.close()
+    assert [t for t, _ in probe.clock_at_tick] == [k * STEP_NS for k in range(21)]
+    assert all(now == t for t, now in probe.clock_at_tick), probe.clock_at_tick
 
 
 def test_pause_step_and_resume(tmp_path, ros_env, probe_factory):

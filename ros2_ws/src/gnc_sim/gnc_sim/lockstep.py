@@ -258,6 +258,27 @@ def publish_delivered(node: Node, publisher, msg, what: str) -> bool:
     return False
 
 
+def _take_over_time_source(node: Node):
+    """The node's rclpy TimeSource, now fed by the participant; None without use_sim_time.
+
+    With use_sim_time rclpy's TimeSource keeps a subscription of its own to /clock (best effort,
+    depth 1) to set the node's ROS clock: every tick reached the process twice, one reader more
+    per node for the clock to write to and one more callback per tick. The participant receives
+    every tick anyway (reliable, in order), so it hands each new one to the TimeSource
+    (``clock_callback``, what that subscription called) and the TimeSource's own subscription is
+    destroyed. ``node.get_clock().now()`` is then the newest tick, skipping none. use_sim_time
+    cannot be switched later (the structural guard), which would re-create the subscription.
+    (rclpy 7.1's attributes ``Node._time_source`` and ``TimeSource._clock_sub``;
+    tests/test_lockstep.py checks one /clock reader per participant and the clock's time.)"""
+    source = getattr(node, '_time_source', None)
+    subscription = getattr(source, '_clock_sub', None)
+    if subscription is None:
+        return None
+    node.destroy_subscription(subscription)
+    source._clock_sub = None
+    return source
+
+
 class LockstepParticipant:
     """Lockstep protocol for one node: every tick of /clock in order, acknowledgements, faults.
 
@@ -321,6 +342,7 @@ class LockstepParticipant:
         self._ack_pub = node.create_publisher(TickAck, ACK_TOPIC, ACK_QOS)
         self._parked_pub = node.create_publisher(TickParked, PARKED_TOPIC, ACK_QOS)
         self._clock_sub = node.create_subscription(Clock, CLOCK_TOPIC, self._on_clock, CLOCK_QOS)
+        self._time_source = _take_over_time_source(node)
 
     def _on_clock(self, msg) -> None:
         stamp = msg.clock
@@ -333,6 +355,8 @@ class LockstepParticipant:
             else:
                 self._refuse(t_ns, last)
             return
+        if self._time_source is not None:
+            self._time_source.clock_callback(msg)   # the node's ROS clock: this tick
         health = getattr(self.node, '_gnc_health', None)
         if health is not None:
             health.on_tick(t_ns)         # /diagnostics when a warning count changed (gnc_sim.health)
