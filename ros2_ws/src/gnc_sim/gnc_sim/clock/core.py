@@ -360,10 +360,8 @@ def late_participants(waiting: set[str] | list[str], t_ns: int,
         if note is None or note.tick_ns != t_ns or note.input_ns < t_ns:
             late.append(name)
             continue
-        known = set()
-        for topic in note.topics if producers is not None else ():
-            known.update(producers(topic) or ())
-        known.discard(name)
+        topics = note.topics if producers is not None else ()
+        known = {p for topic in topics for p in (producers(topic) or ())} - {name}
         if known and not known & overdue:
             late.append(name)        # what it waits for was published: it is stuck itself
         else:
@@ -587,7 +585,7 @@ class ClockCore:
         if participant not in self.config.participants or last is None or t_ns > last:
             return False
         previous = self.parked.get(participant)
-        if previous is None or previous[0] <= t_ns:
+        if previous is None or previous.tick_ns <= t_ns:
             self.parked[participant] = ParkedNote(t_ns, input_ns, tuple(topics))
         return True
 
