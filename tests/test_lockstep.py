@@ -8,7 +8,6 @@ and, where asked, is itself the lockstep participant ``recorder``).
 from __future__ import annotations
 
 import subprocess
-import time
 from pathlib import Path
 
 import pytest
@@ -80,8 +79,10 @@ class Probe(TestProcessNode):
     def _on_status(self, msg) -> None:
         self.status = msg
 
-    def _on_clock(self, msg) -> None:
-        self.ticks.append((msg.clock.sec * NS + msg.clock.nanosec, time.monotonic()))
+    def _on_clock(self, msg, info) -> None:
+        # the clock's time of the publish (DDS source timestamp, system clock): a busy test process
+        # takes ticks late and in bursts, which its own reception times would show
+        self.ticks.append((msg.clock.sec * NS + msg.clock.nanosec, info['source_timestamp'] / 1e9))
 
     def clock_publishers(self) -> int:
         return self._clock_sub.get_publisher_count()

@@ -8,7 +8,6 @@ process's probe records /clock (with wall times), /clock/ack, the states and the
 from __future__ import annotations
 
 import subprocess
-import time
 
 import pytest
 
@@ -35,7 +34,8 @@ class Processes(NodeProcesses):
 
 
 class Probe(TestProcessNode):
-    """Records ticks (t, wall time), acks (participant -> [(t, next_due)]), states and status."""
+    """Records ticks (t, wall time the clock published it), acks (participant -> [(t, next_due)]),
+    states and status."""
 
     def __init__(self, domain_id: int) -> None:
         from gnc_msgs.msg import AttitudeState, ClockStatus, OrbitState, TickAck
@@ -57,10 +57,12 @@ class Probe(TestProcessNode):
         sub(OrbitState, '/servicer/orbit_state',
             lambda m: self.orbit.append(lockstep.stamp_to_ns(m.header.stamp)), lockstep.DATA_QOS)
 
-    def _on_clock(self, msg) -> None:
+    def _on_clock(self, msg, info) -> None:
         t_ns = msg.clock.sec * NS + msg.clock.nanosec
         if not self.ticks or self.ticks[-1][0] != t_ns:        # resends are not new ticks
-            self.ticks.append((t_ns, time.monotonic()))
+            # the writer's time of the publish (DDS source timestamp, system clock [ns]), not this
+            # process's time of reception: a busy test process takes ticks late and in bursts
+            self.ticks.append((t_ns, info['source_timestamp'] / 1e9))
 
     def _on_ack(self, msg) -> None:
         from gnc_sim.lockstep import stamp_to_ns
