@@ -3,7 +3,7 @@ writers whose delivery a node waits for. No ROS here.
 
 One text for both places it is used: ``tools/fastdds-discovery.xml`` (what env.sh exports as
 ``FASTRTPS_DEFAULT_PROFILES_FILE`` for shells, ``ros2 run`` and the CLI: the default scenarios'
-topics; ``tests/test_workspace.py`` checks the file is :func:`profile_xml` of
+topics; ``tests/test_fastdds_profile.py`` checks the file is :func:`profile_xml` of
 :data:`DEFAULT_DELIVERED_TOPICS`) and ``<run>/fastdds.xml``, which the orchestrator writes with
 the topics of the scenario it runs (a servicer named ``chaser`` has ``/chaser/impulse_command``),
 unless the user has set a profile of their own.

@@ -17,7 +17,7 @@ import os
 import re
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any
+from typing import Any, Iterator
 
 import yaml
 
@@ -657,18 +657,11 @@ def model_warnings(nodes: tuple[NodeSpec, ...], configs: dict[str, Any]) -> tupl
     copes with a spacecraft weaker than it believes, or plans conservatively), so ``check`` passes
     it, says what differs, and the run lists it in results.json's warnings."""
     truths: dict[str, tuple[str, Any]] = {}
-    beliefs: list[tuple[str, str, Any]] = []
-    for node in nodes:
-        if node.name not in configs:
-            continue
-        where = f'{RESERVED_KEY}.nodes.{node.name}'
-        truth = node_function(node.package, node.executable, 'truth_models', where)
-        onboard = node_function(node.package, node.executable, 'onboard_models', where)
-        if truth is not None:
-            for key, value in truth(configs[node.name]).items():
-                truths.setdefault(key, (node.name, value))
-        if onboard is not None:
-            beliefs += [(node.name, key, value) for key, value in onboard(configs[node.name]).items()]
+    for name, models in _hook_results(nodes, configs, 'truth_models'):
+        for key, value in models.items():
+            truths.setdefault(key, (name, value))
+    beliefs = [(name, key, value) for name, models in _hook_results(nodes, configs, 'onboard_models')
+               for key, value in models.items()]
     warnings = []
     for name, key, value in beliefs:
         if key in truths and truths[key][1] != value:
@@ -685,15 +678,19 @@ def delivered_topics(nodes: tuple[NodeSpec, ...], configs: dict[str, Any]) -> tu
     result): the fully qualified topics it publishes with ``gnc_sim.lockstep.publish_delivered``
     (the mission manager's phase, guidance's commands to its servicer). The run's Fast DDS profile
     gives their writers a fast heartbeat (gnc_sim.fastdds_profile), whatever the spacecraft's name."""
-    topics = set()
+    return tuple(sorted({topic for _, topics in _hook_results(nodes, configs, 'delivered_topics')
+                         for topic in topics}))
+
+
+def _hook_results(nodes: tuple[NodeSpec, ...], configs: dict[str, Any], hook: str) -> Iterator[tuple[str, Any]]:
+    """(node name, ``hook(config)``) for each node whose module defines the module-level function
+    ``hook`` (``truth_models``, ``onboard_models``, ``delivered_topics``), in the nodes' order."""
     for node in nodes:
         if node.name not in configs:
             continue
-        function = node_function(node.package, node.executable, 'delivered_topics',
-                                 f'{RESERVED_KEY}.nodes.{node.name}')
+        function = node_function(node.package, node.executable, hook, f'{RESERVED_KEY}.nodes.{node.name}')
         if function is not None:
-            topics.update(function(configs[node.name]))
-    return tuple(sorted(topics))
+            yield node.name, function(configs[node.name])
 
 
 def _difference(onboard: Any, truth: Any) -> str:
