@@ -188,6 +188,25 @@ def test_a_crashing_participant_exits_7_and_the_clock_names_it_not_who_waits_for
             "within 2.0 s; 'controller' (an input stamped t=0.300000000 s) waits for it, parked")
 
 
+def test_a_parked_note_with_invalid_topic_names_does_not_break_the_timeout(tmp_path, ros_env):
+    """A participant's note naming no valid topic (a bug of its own): at the timeout the clock asks
+    the graph for their publishers, which rclpy refuses; those topics count as unknown and the
+    clock still ends cleanly, naming the participant."""
+    import sys
+    script = Path(__file__).resolve().parent / 'support' / 'parked_forever.py'
+    with Processes(tmp_path, ros_env) as procs:
+        procs.start('plant', 'demo_plant')
+        procs.start('controller', 'demo_controller')
+        procs.spawn('x', [sys.executable, str(script), 'x', 'not a topic!!', '/a//b', ''])
+        clock = procs.start('sim_clock', 'sim_clock',
+                            *clock_args(3.0, 'plant,controller,x', 'startup_timeout_s:=3.0'))
+        clock.wait(timeout=60)
+        log = procs.log('sim_clock')
+    assert clock.returncode == 3, log
+    assert "participant 'x' did not acknowledge tick t=0.000000000 s within 3.0 s" in log
+    assert 'Traceback' not in log and 'parked' in procs.log('x')
+
+
 def test_a_plant_stopped_longer_than_the_timeout_is_named_not_the_controller_waiting_on_it(
         tmp_path, ros_env, probe_factory):
     import os

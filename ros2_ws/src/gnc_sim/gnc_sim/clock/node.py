@@ -12,6 +12,7 @@ import time
 from rclpy.clock import Clock as RclpyClock
 from rclpy.clock import ClockType
 from rclpy.duration import Duration
+from rclpy.exceptions import NameValidationException
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 
@@ -248,9 +249,14 @@ class SimClock(Node):
 
     def _producers_of(self, topic: str) -> list[str]:
         """The participants whose node publishes ``topic`` now (the graph; a participant whose
-        sender is '*' cannot be told and is left out), for the timeout's culprit."""
-        nodes = [f"{e.node_namespace.rstrip('/')}/{e.node_name}"
-                 for e in self.get_publishers_info_by_topic(topic)]
+        sender is '*' cannot be told and is left out), for the timeout's culprit. A name that is
+        no valid topic (a participant's bug: the note's text is not checked on arrival) has no
+        known producer: the rule falls back as for a note without topics."""
+        try:
+            endpoints = self.get_publishers_info_by_topic(topic)
+        except (ValueError, NameValidationException):
+            return []
+        nodes = [f"{e.node_namespace.rstrip('/')}/{e.node_name}" for e in endpoints]
         return [p for p in self.config.participants
                 if (sender := self.config.ack_sender(p)) != authority.ANY_SENDER
                 and any(authority.matches(n, sender) for n in nodes)]
