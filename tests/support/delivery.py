@@ -14,7 +14,7 @@ import time
 
 import rclpy
 from rclpy.duration import Duration
-from rclpy.executors import ExternalShutdownException
+from spin import spin_until_interrupted
 
 from gnc_sim import lockstep
 
@@ -24,12 +24,12 @@ def main() -> None:
     role, topic = sys.argv[1], sys.argv[2]
     rclpy.init()
     node = rclpy.create_node(f'delivery_{role}')
+    if role == 'reader':
+        node.create_subscription(ImpulseCommand, topic, lambda _msg: None, lockstep.DATA_QOS)
+        print('ready', flush=True)
+        spin_until_interrupted(node)
+        return
     try:
-        if role == 'reader':
-            node.create_subscription(ImpulseCommand, topic, lambda _msg: None, lockstep.DATA_QOS)
-            print('ready', flush=True)
-            rclpy.spin(node)
-            return
         publisher = node.create_publisher(ImpulseCommand, topic, lockstep.DATA_QOS)
         deadline = time.monotonic() + 30.0
         while publisher.get_subscription_count() < 1 and time.monotonic() < deadline:
@@ -40,8 +40,6 @@ def main() -> None:
             publisher.publish(ImpulseCommand())
             publisher.wait_for_all_acked(Duration(seconds=10.0))
             print(f'{(time.monotonic() - start) * 1e3:.3f}', flush=True)
-    except (KeyboardInterrupt, ExternalShutdownException):
-        pass
     finally:
         node.destroy_node()
         rclpy.try_shutdown()

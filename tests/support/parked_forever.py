@@ -11,7 +11,7 @@ from __future__ import annotations
 import sys
 
 import rclpy
-from rclpy.executors import ExternalShutdownException
+from spin import spin_until_interrupted
 
 from gnc_sim import lockstep
 
@@ -34,13 +34,7 @@ def main() -> None:
         sent.append(True)
         print('parked', flush=True)
     node.create_subscription(Clock, lockstep.CLOCK_TOPIC, on_clock, lockstep.CLOCK_QOS)
-    try:
-        rclpy.spin(node)
-    except (KeyboardInterrupt, ExternalShutdownException):
-        pass
-    finally:
-        node.destroy_node()
-        rclpy.try_shutdown()
+    spin_until_interrupted(node)
 
 
 if __name__ == '__main__':
