@@ -335,6 +335,7 @@ class LockstepParticipant:
         self._ack = TickAck(participant=self.name)
         self._parked = TickParked(participant=self.name)
         self._input_ns: int | None = None      # parked_on() of the tick in on_tick
+        self._resolved: dict[str, str] = {}    # topic name -> as the node resolves it
         self.inputs = self._resolve(inputs)
         self._input_topics: list[str] | None = None   # parked_on() topics of that tick
         self._warned_overrun = False
@@ -395,7 +396,13 @@ class LockstepParticipant:
             self._send_parked(self.pending_ns)
 
     def _resolve(self, topics: Iterable[str]) -> list[str]:
-        return [self.node.resolve_topic_name(t) for t in topics]
+        """Resolved names, each looked up once (parked_on may name the same topic every tick)."""
+        names = []
+        for topic in topics:
+            if topic not in self._resolved:
+                self._resolved[topic] = self.node.resolve_topic_name(topic)
+            names.append(self._resolved[topic])
+        return names
 
     def _send_parked(self, t_ns: int) -> None:
         """Tell the clock this tick is parked waiting for an input (TickParked)."""
